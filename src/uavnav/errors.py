@@ -1,0 +1,34 @@
+"""Errors a user can act on.
+
+Every check of user input raises a subclass of :class:`UavnavError` with a message that names the
+field, cell or file and what was expected. The CLI prints the message and exits with status 2,
+without a traceback.
+"""
+
+
+class UavnavError(ValueError):
+    """Base class of every error caused by user input (map, config, path, export)."""
+
+
+class MapError(UavnavError):
+    """A map is malformed: wrong array, start/goal off the grid or blocked, unreadable file."""
+
+
+class UnreachableGoalError(MapError):
+    """No 6-connected path joins start and goal."""
+
+
+class ConfigError(UavnavError):
+    """A configuration field has an unknown name or a value outside its range."""
+
+
+class TrajectoryError(UavnavError):
+    """Waypoints, durations or limits do not admit a trajectory."""
+
+
+class ExportError(UavnavError):
+    """An export cannot be written as asked (bad origin, bad rate)."""
+
+
+class RunFolderError(UavnavError):
+    """An output folder holds another run, or a --resume folder does not match."""

@@ -1,0 +1,273 @@
+"""The map record: a boolean 3D occupancy grid with its metric frame, start and goal.
+
+Axes are (row, col, altitude). A cell index ``(r, c, a)`` has its centre at metric coordinates
+``origin + (index + 0.5) * cell_size`` with x along rows, y along columns and z along altitude
+(metres). ``True`` in ``occupancy`` means an obstacle.
+
+The ``.npz`` format is public:
+
+- ``occupancy``: bool array of shape (R, C, A), required;
+- ``start``, ``goal``: 3 integers each, required;
+- ``cell_size``: one float, or three for rectangular cells (optional, default 1.0);
+- ``origin``: 3 floats, metric position of the grid corner (optional, default 0).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from uavnav.errors import MapError, UnreachableGoalError
+
+Cell = tuple[int, int, int]
+
+#: Largest grid accepted, in cells. The learners keep per-cell tables (one-hot observations, greedy
+#: action of every free cell), so a grid past this would not fit a 24 GiB machine.
+MAX_CELLS = 16_000_000
+
+#: The six unit moves, in action order: +row, -row, +col, -col, +altitude, -altitude.
+MOVES = np.array(
+    [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.int32
+)
+ACTION_NAMES = ("+row", "-row", "+col", "-col", "+alt", "-alt")
+
+
+def _as_cell(value: object, name: str) -> Cell:
+    arr = np.asarray(value)
+    if arr.shape != (3,) or not np.issubdtype(arr.dtype, np.number):
+        raise MapError(f"{name} must be 3 integers (row, col, altitude), got {value!r}")
+    if not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
+        raise MapError(f"{name} must be 3 integers (row, col, altitude), got {value!r}")
+    return (int(arr[0]), int(arr[1]), int(arr[2]))
+
+
+def _as_cell_size(value: object) -> tuple[float, float, float]:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.shape == (1,):
+        arr = np.repeat(arr, 3)
+    if arr.shape != (3,):
+        raise MapError(f"cell_size must be one float or three, got {value!r}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise MapError(f"cell_size must be positive and finite (metres), got {arr.tolist()}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _as_origin(value: object) -> tuple[float, float, float]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise MapError(f"origin must be 3 finite floats (metres), got {value!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def check_size(shape: tuple[int, ...], what: str = "grid") -> None:
+    """Refuse a grid too large for memory before allocating it."""
+    if len(shape) != 3 or any(int(s) < 1 for s in shape):
+        raise MapError(
+            f"{what} shape must be 3 positive sizes (rows, cols, altitudes), got {shape}"
+        )
+    cells = math.prod(int(s) for s in shape)
+    if cells > MAX_CELLS:
+        raise MapError(
+            f"{what} of shape {tuple(shape)} has {cells:,} cells, more than the {MAX_CELLS:,} "
+            f"this machine can train on (estimated {cells * 6 * 4 / 2**30:.1f} GiB for the "
+            "per-cell Q tables alone); downsample it"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """A validated 3D occupancy grid with start and goal cells.
+
+    Construction checks everything (shape, dtype, start/goal inside and free, cell size); a goal
+    that cannot be reached is only checked by :meth:`require_reachable`, since some tools (the
+    map viewer) should still open such a map.
+    """
+
+    occupancy: np.ndarray
+    """bool (R, C, A); True = obstacle."""
+    start: Cell
+    """Start cell (row, col, altitude)."""
+    goal: Cell
+    """Goal cell (row, col, altitude)."""
+    cell_size: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Edge length of a cell along rows, cols, altitude (metres)."""
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Metric position of the grid's corner (metres)."""
+    name: str = field(default="map")
+    """Label used in figures and reports."""
+
+    def __post_init__(self) -> None:
+        occ = np.asarray(self.occupancy)
+        if occ.ndim != 3:
+            raise MapError(
+                f"occupancy must be a 3D array (rows, cols, altitudes), got {occ.ndim}D "
+                f"shape {occ.shape}"
+            )
+        if occ.dtype != np.bool_:
+            raise MapError(f"occupancy must be boolean (True = obstacle), got dtype {occ.dtype}")
+        check_size(occ.shape, "occupancy")
+        occ = np.ascontiguousarray(occ)
+        occ.setflags(write=False)
+        object.__setattr__(self, "occupancy", occ)
+        object.__setattr__(self, "cell_size", _as_cell_size(self.cell_size))
+        object.__setattr__(self, "origin", _as_origin(self.origin))
+        for label in ("start", "goal"):
+            cell = _as_cell(getattr(self, label), label)
+            if not all(0 <= cell[i] < occ.shape[i] for i in range(3)):
+                raise MapError(f"{label} {cell} is outside the grid of shape {occ.shape}")
+            if occ[cell]:
+                raise MapError(f"{label} {cell} is inside an obstacle")
+            object.__setattr__(self, label, cell)
+        if self.start == self.goal:
+            raise MapError(f"start and goal are the same cell {self.start}")
+
+    # -- derived values -------------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(int(s) for s in self.occupancy.shape)  # type: ignore[return-value]
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.occupancy.size)
+
+    @property
+    def n_free(self) -> int:
+        return int(self.occupancy.size - self.occupancy.sum())
+
+    @property
+    def density(self) -> float:
+        """Fraction of cells that are obstacles."""
+        return float(self.occupancy.mean())
+
+    def in_grid(self, cells: np.ndarray) -> np.ndarray:
+        """Which of ``cells`` (..., 3) lie inside the grid."""
+        cells = np.asarray(cells)
+        return np.all((cells >= 0) & (cells < np.array(self.shape)), axis=-1)
+
+    def is_free(self, cells: np.ndarray) -> np.ndarray:
+        """Which of ``cells`` (..., 3) are inside the grid and not obstacles."""
+        cells = np.asarray(cells, dtype=np.int64)
+        inside = self.in_grid(cells)
+        clipped = np.clip(cells, 0, np.array(self.shape) - 1)
+        return inside & ~self.occupancy[clipped[..., 0], clipped[..., 1], clipped[..., 2]]
+
+    def to_metric(self, cells: np.ndarray) -> np.ndarray:
+        """Cell indices (..., 3), integer or fractional, to metric positions (metres)."""
+        return np.asarray(self.origin) + (np.asarray(cells, dtype=float) + 0.5) * np.asarray(
+            self.cell_size
+        )
+
+    def to_cell(self, points: np.ndarray) -> np.ndarray:
+        """Metric positions (..., 3) to the index of the cell that contains them."""
+        rel = (np.asarray(points, dtype=float) - np.asarray(self.origin)) / np.asarray(
+            self.cell_size
+        )
+        return np.floor(rel).astype(np.int64)
+
+    def reachable(self) -> np.ndarray:
+        """bool (R, C, A): free cells 6-connected to the start."""
+        structure = ndimage.generate_binary_structure(3, 1)
+        labels, _ = ndimage.label(~self.occupancy, structure=structure)
+        return labels == labels[self.start]
+
+    def require_reachable(self) -> None:
+        """Raise :class:`UnreachableGoalError` when no 6-connected path joins start and goal."""
+        if not self.reachable()[self.goal]:
+            raise UnreachableGoalError(
+                f"goal {self.goal} is unreachable from start {self.start}: A* (6-connected) "
+                "found no path through the free cells"
+            )
+
+    def replace(self, **changes: object) -> GridMap:
+        """A copy with some fields changed (validated again)."""
+        fields = dict(
+            occupancy=self.occupancy,
+            start=self.start,
+            goal=self.goal,
+            cell_size=self.cell_size,
+            origin=self.origin,
+            name=self.name,
+        )
+        fields.update(changes)
+        return GridMap(**fields)  # type: ignore[arg-type]
+
+    # -- I/O ------------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the public ``.npz`` format atomically (temporary file, then rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
+        os.close(fd)
+        try:
+            np.savez_compressed(
+                tmp,
+                occupancy=self.occupancy,
+                start=np.array(self.start, dtype=np.int64),
+                goal=np.array(self.goal, dtype=np.int64),
+                cell_size=np.array(self.cell_size),
+                origin=np.array(self.origin),
+            )
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], name: str | None = None) -> GridMap:
+        """Read the public ``.npz`` format; every problem names the file and the key."""
+        path = Path(path)
+        if not path.is_file():
+            raise MapError(f"map file {path} does not exist")
+        try:
+            data = np.load(path, allow_pickle=False)
+        except Exception as exc:  # numpy raises several types for a corrupt archive
+            raise MapError(f"map file {path} is not a readable .npz archive: {exc}") from exc
+        with data:
+            missing = [k for k in ("occupancy", "start", "goal") if k not in data.files]
+            if missing:
+                raise MapError(
+                    f"map file {path} lacks key(s) {missing}; expected occupancy (bool R×C×A), "
+                    "start (3 ints), goal (3 ints), optional cell_size and origin"
+                )
+            unknown = sorted(
+                set(data.files) - {"occupancy", "start", "goal", "cell_size", "origin"}
+            )
+            if unknown:
+                raise MapError(
+                    f"map file {path} has unknown key(s) {unknown}; allowed: occupancy, start, "
+                    "goal, cell_size, origin"
+                )
+            kwargs: dict[str, object] = {
+                "occupancy": data["occupancy"],
+                "start": data["start"],
+                "goal": data["goal"],
+            }
+            if "cell_size" in data.files:
+                kwargs["cell_size"] = data["cell_size"]
+            if "origin" in data.files:
+                kwargs["origin"] = data["origin"]
+        try:
+            return cls(**kwargs, name=name or path.stem)  # type: ignore[arg-type]
+        except MapError as exc:
+            raise MapError(f"map file {path}: {exc}") from exc
+
+    def describe(self) -> dict[str, object]:
+        """Summary used by ``uavnav map check`` and run reports."""
+        return {
+            "name": self.name,
+            "shape": list(self.shape),
+            "cells": self.n_cells,
+            "free_cells": self.n_free,
+            "density": round(self.density, 4),
+            "start": list(self.start),
+            "goal": list(self.goal),
+            "cell_size": list(self.cell_size),
+            "origin": list(self.origin),
+        }
