@@ -1,0 +1,49 @@
+"""``uavnav train``: one learner, many seeds, one run folder."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+from uavnav.learn.config import VARIANTS, train_config
+from uavnav.maps import load_map
+
+
+def train(
+    map_spec: str = typer.Argument("paper", metavar="MAP", help="Preset name or map file."),
+    variant: str = typer.Option(
+        "proposed", "--variant", "-v", help=f"Learner preset: {', '.join(VARIANTS)}."
+    ),
+    seeds: int = typer.Option(1, "--seeds", "-k", help="Number of seeds (0..K-1), run under vmap."),
+    episodes: int = typer.Option(1500, "--episodes", "-n", help="Episodes per seed."),
+    out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
+    config: str | None = typer.Option(None, "--config", "-c", help="YAML file of config values."),
+    set_: list[str] = typer.Option(
+        [], "--set", help="Override a config field, e.g. --set learner.l2=1e-3 (repeatable)."
+    ),
+    resume: bool = typer.Option(False, "--resume", help="Continue the killed run in --out."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing run in --out."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+) -> None:
+    """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
+    from uavnav.errors import ConfigError
+    from uavnav.learn.experiment import train_run
+
+    if seeds < 1:
+        raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
+    cfg = train_config(variant, config, set_, episodes=episodes, seeds=list(range(seeds)))
+    grid = load_map(map_spec)
+    result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)
+    summary = {
+        "variant": cfg.variant,
+        "seeds": list(cfg.seeds),
+        "episodes": cfg.episodes,
+        "env_steps": result.env_steps,
+        "seconds": round(result.seconds, 2),
+        "greedy_success": [s["success"] for s in result.evaluation["seeds"]],  # type: ignore[index]
+        "greedy_steps": [s["steps"] for s in result.evaluation["seeds"]],  # type: ignore[index]
+        "astar_steps": result.evaluation["astar_steps"],
+        "out": out,
+    }
+    typer.echo(json.dumps(summary))

@@ -1,0 +1,52 @@
+"""Save and restore a whole training state (networks, optimiser, buffer, keys, metrics).
+
+The state pytree's leaves go into one ``.npz`` in flattening order; restoring checks every
+leaf's shape and dtype against a freshly initialised state of the same config, so a checkpoint
+from another config is refused instead of silently misread.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TypeVar
+
+import jax
+import numpy as np
+
+from uavnav.errors import RunFolderError
+from uavnav.io import atomic_path
+
+T = TypeVar("T")
+
+
+def save_state(path: str | os.PathLike[str], state: object) -> Path:
+    """Write the state's leaves atomically."""
+    leaves = jax.tree.leaves(state)
+    arrays = {f"leaf_{i:04d}": np.asarray(leaf) for i, leaf in enumerate(leaves)}
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        np.savez(handle, **arrays)
+    return Path(path)
+
+
+def load_state(path: str | os.PathLike[str], like: T) -> T:
+    """Restore a state saved by :func:`save_state` into the structure of ``like``."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunFolderError(f"checkpoint {path} does not exist")
+    leaves, treedef = jax.tree.flatten(like)
+    with np.load(path) as data:
+        if len(data.files) != len(leaves):
+            raise RunFolderError(
+                f"checkpoint {path} has {len(data.files)} arrays, this config needs {len(leaves)}"
+            )
+        restored = []
+        for i, leaf in enumerate(leaves):
+            arr = data[f"leaf_{i:04d}"]
+            if arr.shape != np.shape(leaf) or arr.dtype != np.asarray(leaf).dtype:
+                raise RunFolderError(
+                    f"checkpoint {path} array {i} is {arr.dtype}{list(arr.shape)}, this config "
+                    f"needs {np.asarray(leaf).dtype}{list(np.shape(leaf))}"
+                )
+            restored.append(jax.numpy.asarray(arr))
+    return jax.tree.unflatten(treedef, restored)

@@ -1,0 +1,196 @@
+"""Learner and training configuration, and the four presets of the paper.
+
+The paper's Table 1 (hyperparameters) is not available to us. Every default below that is our
+choice is marked *assumed*; values from the literature name their source. All four learners share
+every value except the switches that define them (see :data:`VARIANTS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+from uavnav.errors import ConfigError
+from uavnav.learn.replay import block_size
+from uavnav.mdp.core import MDPConfig
+from uavnav.mdp.observations import ObservationConfig
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """One DQN whose parts are switches; the presets in VARIANTS set the switches."""
+
+    replay: Literal["none", "uniform", "prioritized"] = "uniform"
+    """Experience source: "none" (learn from the latest transition), "uniform" or "prioritized"."""
+    reward_shaping: bool = False
+    """Potential-based shaping F = γΦ(s′) − Φ(s), Φ = −k·‖s − goal‖ (Ng et al. 1999)."""
+    shaping_scale: float = 1.0
+    """k of the shaping potential (assumed)."""
+    l2: float = 0.0
+    """λ of the explicit penalty λ·Σ‖W‖² on the weights (biases excluded) in the loss."""
+    tiebreak: bool = False
+    """The paper's tie-break for greedy actions, TD targets and hence PER priorities."""
+    tiebreak_delta: float = 1.0
+    """δ: actions with Q ≥ max Q − δ count as near-optimal (assumed; rewards are ±100 / −1)."""
+    goal_emphasis: bool = False
+    """High-reward emphasis: goal-reaching transitions get a priority bonus (PER only)."""
+    goal_bonus: float = 10.0
+    """Added to |δ| before the α power for goal-reaching transitions (assumed)."""
+    gamma: float = 0.99
+    """Discount factor (assumed)."""
+    learning_rate: float = 1e-3
+    """Adam step size (assumed)."""
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the ReLU MLP (assumed)."""
+    batch_size: int = 64
+    """Transitions per update (1 when replay is "none")."""
+    buffer_size: int = 16384
+    """Replay capacity; a multiple of its priority block (power of two nearest √N) (assumed)."""
+    learning_starts: int = 256
+    """Environment steps before the first update (assumed)."""
+    train_every: int = 1
+    """Environment steps per gradient update."""
+    target_update: int = 250
+    """Updates between hard target-network copies (used when tau = 1) (assumed)."""
+    tau: float = 1.0
+    """1 = hard copy every target_update updates; < 1 = Polyak averaging every update."""
+    max_grad_norm: float = 0.0
+    """Global gradient-norm clip; 0 disables it (the paper uses plain MSE)."""
+    epsilon_start: float = 1.0
+    """ε0 of ε = ε_min + (ε0 − ε_min)·e^(−λt)."""
+    epsilon_end: float = 0.01
+    """ε_min (assumed)."""
+    epsilon_decay: float = 0.005
+    """λ of the ε schedule, per unit of epsilon_unit (assumed)."""
+    epsilon_unit: Literal["episode", "step"] = "episode"
+    """What t counts in the ε schedule."""
+    per_alpha: float = 0.6
+    """PER priority exponent α (Schaul et al. 2016)."""
+    per_beta: float = 0.4
+    """PER initial importance exponent β, annealed linearly to 1 over the run (Schaul et al.)."""
+    per_eps: float = 1e-3
+    """PER ε added to |δ| so no transition has zero probability (assumed)."""
+
+    def __post_init__(self) -> None:
+        def bad(name: str, expected: str) -> ConfigError:
+            return ConfigError(f"learner.{name} must be {expected}, got {getattr(self, name)!r}")
+
+        if self.replay not in ("none", "uniform", "prioritized"):
+            raise bad("replay", "none, uniform or prioritized")
+        if self.epsilon_unit not in ("episode", "step"):
+            raise bad("epsilon_unit", "episode or step")
+        for name in ("batch_size", "buffer_size", "train_every", "target_update"):
+            if getattr(self, name) < 1:
+                raise bad(name, "≥ 1")
+        if self.learning_starts < 0:
+            raise bad("learning_starts", "≥ 0")
+        if not self.hidden or any(h < 1 for h in self.hidden):
+            raise bad("hidden", "one or more positive layer widths")
+        if self.tiebreak_delta < 0:
+            raise bad("tiebreak_delta", "≥ 0")
+        for name in ("per_alpha", "per_beta", "gamma"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise bad(name, "in [0, 1]")
+        if not 0.0 < self.tau <= 1.0:
+            raise bad("tau", "in (0, 1]")
+        for name in ("l2", "shaping_scale", "goal_bonus", "max_grad_norm", "epsilon_decay"):
+            if getattr(self, name) < 0:
+                raise bad(name, "≥ 0")
+        if self.per_eps <= 0:
+            raise bad("per_eps", "> 0")
+        if self.learning_rate <= 0:
+            raise bad("learning_rate", "> 0")
+        if not 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0:
+            raise ConfigError(
+                "learner.epsilon_end ≤ learner.epsilon_start must both lie in [0, 1], got "
+                f"{self.epsilon_end} and {self.epsilon_start}"
+            )
+        if self.buffer_size % block_size(self.buffer_size):
+            raise bad("buffer_size", f"a multiple of {block_size(self.buffer_size)}, e.g. 16384")
+        if self.replay != "none" and self.batch_size > self.buffer_size:
+            raise bad("batch_size", f"≤ buffer_size ({self.buffer_size})")
+
+    @property
+    def effective_batch(self) -> int:
+        """Transitions per update: 1 without replay."""
+        return 1 if self.replay == "none" else self.batch_size
+
+
+#: The paper's four learners (and the ablations of the proposed one), as switch settings.
+VARIANTS: dict[str, dict[str, object]] = {
+    "dqn": {"replay": "none"},
+    "dqn-er": {"replay": "uniform"},
+    "dqn-rs": {"replay": "uniform", "reward_shaping": True},
+    "proposed": {"replay": "prioritized", "l2": 1e-4, "tiebreak": True, "goal_emphasis": True},
+    "proposed-no-per": {"replay": "uniform", "l2": 1e-4, "tiebreak": True},
+    "proposed-no-l2": {"replay": "prioritized", "tiebreak": True, "goal_emphasis": True},
+    "proposed-no-tiebreak": {"replay": "prioritized", "l2": 1e-4, "goal_emphasis": True},
+}
+PAPER_VARIANTS = ("dqn", "dqn-er", "dqn-rs", "proposed")
+ABLATIONS = ("proposed-no-per", "proposed-no-l2", "proposed-no-tiebreak")
+
+
+def variant_learner(variant: str, base: LearnerConfig | None = None) -> LearnerConfig:
+    """The shared learner config with a preset's switches applied."""
+    if variant not in VARIANTS:
+        raise ConfigError(f"unknown variant {variant!r}; available: {sorted(VARIANTS)}")
+    return replace(base or LearnerConfig(), **VARIANTS[variant])  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything one training run needs besides the map."""
+
+    variant: str = "proposed"
+    """Preset name (dqn, dqn-er, dqn-rs, proposed, or an ablation)."""
+    episodes: int = 1500
+    """Training episodes per seed (the paper reports 1500 and 2000)."""
+    seeds: tuple[int, ...] = (0,)
+    """Seeds trained together under vmap."""
+    checkpoint_every: int = 250
+    """Episodes between checkpoints (and progress updates)."""
+    mdp: MDPConfig = field(default_factory=MDPConfig)
+    """Rewards and rules of the grid world."""
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    """State encoding seen by the network."""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    """The learner actually trained: shared values with the variant's switches applied
+    (see :func:`train_config`), then any explicit overrides."""
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ConfigError(f"unknown variant {self.variant!r}; available: {sorted(VARIANTS)}")
+        if self.episodes < 1:
+            raise ConfigError(f"episodes must be ≥ 1, got {self.episodes}")
+        if not self.seeds:
+            raise ConfigError("seeds must list at least one seed")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise ConfigError(f"seeds must be distinct, got {list(self.seeds)}")
+        if any(s < 0 for s in self.seeds):
+            raise ConfigError(f"seeds must be ≥ 0, got {list(self.seeds)}")
+        if self.checkpoint_every < 1:
+            raise ConfigError(f"checkpoint_every must be ≥ 1, got {self.checkpoint_every}")
+
+
+def train_config(
+    variant: str = "proposed",
+    path: str | None = None,
+    overrides: tuple[str, ...] | list[str] = (),
+    **fields: object,
+) -> TrainConfig:
+    """Defaults ← the variant's switches ← YAML file ← ``key=value`` overrides ← ``fields``.
+
+    So ``train_config("proposed", overrides=["learner.l2=0"])`` is the no-L2 ablation: explicit
+    settings always win over the preset.
+    """
+    from uavnav.config import load_config, merge
+
+    if variant not in VARIANTS:
+        raise ConfigError(f"unknown variant {variant!r}; available: {sorted(VARIANTS)}")
+    base: dict[str, object] = {"variant": variant, "learner": dict(VARIANTS[variant])}
+    cfg = load_config(TrainConfig, path, overrides, base=base)
+    if fields:
+        from uavnav.config import from_dict, to_dict
+
+        cfg = from_dict(TrainConfig, merge(to_dict(cfg), fields))
+    return cfg

@@ -1,0 +1,111 @@
+"""One DQN loss/target/acting pipeline; the four learners differ only in its switches.
+
+- target: r + γ·(1 − done)·Q_target(s′, a*) with a* = argmax Q_target(s′, ·), or the tie-break
+  action of Q_target(s′, ·) when the tie-break is on (the TD error, and hence the PER priority,
+  then uses the same rule);
+- loss: mean of w_i·δ_i² (w = importance weights, ones without PER) + λ·Σ‖W‖²;
+- acting: ε-greedy around the greedy action (argmax or tie-break of the online network).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from uavnav.learn.config import LearnerConfig
+from uavnav.learn.networks import QParams, apply_mlp, weight_l2
+from uavnav.learn.tiebreak import tiebreak_action
+from uavnav.mdp.core import MOVES_JAX
+
+
+class MapBank(NamedTuple):
+    """The maps an agent trains on (one for the paper's setting), stacked on a leading axis."""
+
+    occupancy: jax.Array
+    """bool (M, R, C, A)."""
+    start: jax.Array
+    """int32 (M, 3)."""
+    goal: jax.Array
+    """int32 (M, 3)."""
+
+
+def neighbours(
+    bank: MapBank, map_index: jax.Array, position: jax.Array
+) -> tuple[jax.Array, jax.Array]:
+    """Next cells (6, 3) of the six actions and whether each is inside the grid and free."""
+    target = position[None, :] + MOVES_JAX
+    shape = jnp.asarray(bank.occupancy.shape[1:], dtype=jnp.int32)
+    inside = jnp.all((target >= 0) & (target < shape), axis=-1)
+    c = jnp.clip(target, 0, shape - 1)
+    blocked = bank.occupancy[map_index, c[:, 0], c[:, 1], c[:, 2]]
+    return target, inside & ~blocked
+
+
+def greedy_action(
+    q: jax.Array, bank: MapBank, map_index: jax.Array, position: jax.Array, cfg: LearnerConfig
+) -> jax.Array:
+    """The learner's greedy choice for Q-values ``q`` (6,) at ``position``."""
+    if not cfg.tiebreak:
+        return jnp.argmax(q).astype(jnp.int32)
+    cells, valid = neighbours(bank, map_index, position)
+    return tiebreak_action(q, cells, valid, bank.goal[map_index], cfg.tiebreak_delta)
+
+
+def shaping_potential(position: jax.Array, goal: jax.Array, scale: float) -> jax.Array:
+    """Φ(s) = −k·‖s − goal‖ (Euclidean, in cells)."""
+    return -scale * jnp.linalg.norm((position - goal).astype(jnp.float32))
+
+
+class LossInfo(NamedTuple):
+    """What an update reports."""
+
+    td_error: jax.Array
+    """(B,) target − Q(s, a)."""
+    td_loss: jax.Array
+    """() weighted mean squared TD error (without the L2 term)."""
+
+
+def td_targets(
+    target_params: QParams,
+    next_obs: jax.Array,
+    reward: jax.Array,
+    done: jax.Array,
+    next_position: jax.Array,
+    map_index: jax.Array,
+    bank: MapBank,
+    cfg: LearnerConfig,
+) -> jax.Array:
+    """Bellman targets (B,) with the next action chosen by argmax or by the tie-break."""
+    q_next = apply_mlp(target_params, next_obs)  # (B, 6)
+    act = jax.vmap(lambda q, m, p: greedy_action(q, bank, m, p, cfg))(
+        q_next, map_index, next_position
+    )
+    v_next = jnp.take_along_axis(q_next, act[:, None], axis=1)[:, 0]
+    return reward + cfg.gamma * (1.0 - done.astype(jnp.float32)) * v_next
+
+
+def loss_fn(
+    params: QParams,
+    target_params: QParams,
+    batch_obs: jax.Array,
+    batch_action: jax.Array,
+    targets: jax.Array,
+    weight: jax.Array,
+    cfg: LearnerConfig,
+) -> tuple[jax.Array, LossInfo]:
+    """Importance-weighted MSE on the TD error plus λ·Σ‖W‖²."""
+    q = apply_mlp(params, batch_obs)
+    q_sa = jnp.take_along_axis(q, batch_action[:, None], axis=1)[:, 0]
+    td = jax.lax.stop_gradient(targets) - q_sa
+    td_loss = jnp.mean(weight * td**2)
+    total = td_loss + cfg.l2 * weight_l2(params) if cfg.l2 > 0 else td_loss
+    return total, LossInfo(td_error=td, td_loss=td_loss)
+
+
+def epsilon_at(t: jax.Array, cfg: LearnerConfig) -> jax.Array:
+    """ε = ε_min + (ε0 − ε_min)·e^(−λt)."""
+    return cfg.epsilon_end + (cfg.epsilon_start - cfg.epsilon_end) * jnp.exp(
+        -cfg.epsilon_decay * t.astype(jnp.float32)
+    )

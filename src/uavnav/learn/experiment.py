@@ -1,0 +1,238 @@
+"""A training run on disk: checkpoints, resume, metrics.csv, TensorBoard and eval.json.
+
+The compiled trainer advances all seeds in chunks of episodes; after each chunk a checkpoint
+may be written, so ``--resume`` continues a killed run from its last checkpoint and, because a
+seed's run does not depend on where it was paused, ends with the same metrics as a run that was
+never interrupted.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavnav.config import to_dict
+from uavnav.io import write_json, write_text
+from uavnav.learn.checkpoint import load_state, save_state
+from uavnav.learn.config import TrainConfig
+from uavnav.learn.evaluate import greedy_rollout, policy_field
+from uavnav.learn.train import TrainState, make_train, map_bank, seed_keys
+from uavnav.maps.grid import GridMap
+from uavnav.runs import open_run_folder
+
+METRIC_COLUMNS = (
+    "variant",
+    "seed",
+    "episode",
+    "reward",
+    "steps",
+    "loss",
+    "epsilon",
+    "success",
+    "success_rate",
+    "mean_q",
+)
+ROLLING_WINDOW = 100
+PROGRESS_CHUNK = 50
+
+
+def rolling_success(success: np.ndarray, window: int = ROLLING_WINDOW) -> np.ndarray:
+    """Mean of ``success`` over the last ``window`` episodes (fewer at the start)."""
+    c = np.cumsum(np.concatenate([[0.0], success.astype(float)]))
+    n = np.arange(1, len(success) + 1)
+    lo = np.maximum(n - window, 0)
+    return (c[n] - c[lo]) / (n - lo)
+
+
+def metrics_rows(config: TrainConfig, state: TrainState) -> list[dict[str, object]]:
+    """One dict per (seed, episode) with the columns of ``metrics.csv``."""
+    m = jax.tree.map(np.asarray, state.metrics)
+    rows: list[dict[str, object]] = []
+    for i, seed in enumerate(config.seeds):
+        rate = rolling_success(m.success[i])
+        for e in range(config.episodes):
+            rows.append(
+                {
+                    "variant": config.variant,
+                    "seed": seed,
+                    "episode": e + 1,
+                    "reward": float(m.reward[i, e]),
+                    "steps": int(m.steps[i, e]),
+                    "loss": float(m.loss[i, e]),
+                    "epsilon": float(m.epsilon[i, e]),
+                    "success": int(m.success[i, e]),
+                    "success_rate": float(rate[e]),
+                    "mean_q": float(m.mean_q[i, e]),
+                }
+            )
+    return rows
+
+
+def write_metrics_csv(path: Path, rows: list[dict[str, object]]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=METRIC_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    write_text(path, buf.getvalue())
+
+
+def write_tensorboard(folder: Path, rows: list[dict[str, object]]) -> None:
+    """CleanRL-style tags, one event folder per seed (rewritten whole, so resume stays exact)."""
+    from tensorboardX import SummaryWriter
+
+    if folder.exists():
+        shutil.rmtree(folder)
+    by_seed: dict[object, list[dict[str, object]]] = {}
+    for row in rows:
+        by_seed.setdefault(row["seed"], []).append(row)
+    tags = {
+        "charts/episodic_return": "reward",
+        "charts/episode_steps": "steps",
+        "charts/epsilon": "epsilon",
+        "charts/success_rate": "success_rate",
+        "losses/td_loss": "loss",
+        "losses/q_values": "mean_q",
+    }
+    for seed, seed_rows in by_seed.items():
+        writer = SummaryWriter(str(folder / f"seed_{seed}"))
+        for row in seed_rows:
+            for tag, col in tags.items():
+                value = float(row[col])  # type: ignore[arg-type]
+                if np.isfinite(value):
+                    writer.add_scalar(tag, value, int(row["episode"]))  # type: ignore[arg-type]
+        writer.close()
+
+
+@dataclass(frozen=True)
+class TrainOutcome:
+    """What a finished run produced (also on disk)."""
+
+    config: TrainConfig
+    state: TrainState
+    rows: list[dict[str, object]]
+    evaluation: dict[str, object]
+    seconds: float
+    env_steps: int
+
+
+def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dict[str, object]:
+    """eval.json content: each seed's greedy rollout and greedy action field."""
+    from uavnav.plan.astar import astar
+
+    seeds = []
+    for i, seed in enumerate(config.seeds):
+        params = jax.tree.map(lambda x, i=i: x[i], state.params)
+        roll = greedy_rollout(params, grid, config)
+        seeds.append(
+            {
+                "seed": seed,
+                "success": roll.success,
+                "steps": roll.steps,
+                "outcome": roll.outcome,
+                "path": roll.path.tolist(),
+                "greedy_actions": policy_field(params, grid, config).tolist(),
+            }
+        )
+    return {
+        "variant": config.variant,
+        "map": grid.describe(),
+        "astar_steps": astar(grid).steps,
+        "seeds": seeds,
+    }
+
+
+def train_run(
+    grid: GridMap,
+    config: TrainConfig,
+    out: str | Path | None,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+) -> TrainOutcome:
+    """Train ``config`` on ``grid``; write the run folder ``out`` (None: in memory only).
+
+    ``stop_after`` ends the run early after that many episodes (a checkpoint is written), as a
+    crash would; used by the resume tests.
+    """
+    grid.require_reachable()
+    out_dir = Path(out) if out is not None else None
+    resumed = False
+    if out_dir is not None:
+        resumed = open_run_folder(
+            out_dir,
+            to_dict(config),
+            kind="train",
+            force=force,
+            resume=resume,
+            extra={"variant": config.variant, "seeds": list(config.seeds), "map": grid.describe()},
+        )
+        if not resumed:
+            grid.save(out_dir / "map.npz")
+    trainer = make_train(config, map_bank(grid))
+    state = trainer.init(seed_keys(config.seeds))
+    ckpt = out_dir / "checkpoints" / "state.npz" if out_dir is not None else None
+    if resumed and ckpt is not None and ckpt.is_file():
+        state = load_state(ckpt, state)
+    done = int(np.min(np.asarray(state.episode)))
+    start = time.perf_counter()
+    steps_before = int(np.sum(np.asarray(state.total_steps)))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=config.episodes, initial=done, desc=config.variant, unit="ep", leave=False)
+    target = done
+    while target < config.episodes:
+        target = min(config.episodes, (target // PROGRESS_CHUNK + 1) * PROGRESS_CHUNK)
+        state = trainer.run_until(state, jnp.int32(target))
+        jax.block_until_ready(state)
+        last = target >= config.episodes or (stop_after is not None and target >= stop_after)
+        if ckpt is not None and (target % config.checkpoint_every == 0 or last):
+            save_state(ckpt, state)
+            write_json(ckpt.parent / "progress.json", {"episodes_done": target})
+        if bar is not None:
+            elapsed = time.perf_counter() - start
+            steps = int(np.sum(np.asarray(state.total_steps))) - steps_before
+            succ = np.asarray(state.metrics.success)[:, max(0, target - ROLLING_WINDOW) : target]
+            bar.set_postfix(
+                steps_s=f"{steps / max(elapsed, 1e-9):,.0f}", success=f"{succ.mean():.0%}"
+            )
+            bar.update(target - bar.n)
+        if stop_after is not None and target >= stop_after and target < config.episodes:
+            if bar is not None:
+                bar.close()
+            raise KeyboardInterrupt(f"stopped after {target} episodes (stop_after)")
+    if bar is not None:
+        bar.close()
+    seconds = time.perf_counter() - start
+    rows = metrics_rows(config, state)
+    evaluation = evaluate_seeds(config, state, grid)
+    if out_dir is not None:
+        write_metrics_csv(out_dir / "metrics.csv", rows)
+        write_tensorboard(out_dir / "tb", rows)
+        write_json(out_dir / "eval.json", evaluation)
+    return TrainOutcome(
+        config=config,
+        state=state,
+        rows=rows,
+        evaluation=evaluation,
+        seconds=seconds,
+        env_steps=int(np.sum(np.asarray(state.total_steps))) - steps_before,
+    )
+
+
+def load_eval(path: str | Path) -> dict[str, object]:
+    """Read an eval.json written by :func:`train_run`."""
+    return json.loads(Path(path).read_text())

@@ -1,0 +1,184 @@
+"""Replay buffers as pure functions over a state pytree (uniform and proportional prioritized).
+
+The buffer holds no state of its own: ``init`` builds a :class:`ReplayState`, ``insert`` and
+``update_priorities`` return a new one, ``sample_*`` read it. All of it runs inside ``jit``.
+
+Prioritized replay (Schaul et al. 2016, proportional variant): transition i has priority
+``p_i = (|δ_i| + ε)^α`` and is drawn with probability ``P(i) = p_i / Σ p``; importance weights
+``w_i = (N·P(i))^(−β)`` are normalised by their maximum over the batch; new transitions enter at
+the largest priority seen so far.
+
+Instead of a sum-tree (log N sequential scatters, slow inside XLA), priorities are kept in
+``n_blocks`` blocks of ``block`` slots with exact per-block sums. A draw searches the block sums
+(√N work), then one block (√N work). Block sums are recomputed from the block's slots on every
+change, so there is no floating-point drift. Sampling is stratified: the j-th draw of a batch of
+B falls in the j-th of B equal slices of the total priority mass.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+
+class Transition(NamedTuple):
+    """One step of experience; the buffer holds each field with a leading slot axis."""
+
+    obs: jax.Array
+    """float32 (d,) observation before the step."""
+    position: jax.Array
+    """int32 (3,) cell before the step (the tie-break needs it)."""
+    action: jax.Array
+    """int32 ()."""
+    reward: jax.Array
+    """float32 () learning reward (shaped when shaping is on)."""
+    next_obs: jax.Array
+    """float32 (d,)."""
+    next_position: jax.Array
+    """int32 (3,)."""
+    done: jax.Array
+    """bool () terminated (not truncated): no bootstrap."""
+    goal: jax.Array
+    """bool () the step reached the goal (for high-reward emphasis)."""
+    map_index: jax.Array
+    """int32 () which map of the bank the step happened on."""
+
+
+class ReplayState(NamedTuple):
+    """Buffer contents plus priority blocks (unused by the uniform sampler)."""
+
+    data: Transition
+    size: jax.Array
+    """int32 () filled slots."""
+    pointer: jax.Array
+    """int32 () next slot to write (ring buffer)."""
+    priority: jax.Array
+    """float32 (N,) p_i = (|δ|+ε)^α; 0 for empty slots."""
+    block_sum: jax.Array
+    """float32 (N // block,) exact sums of ``priority`` per block."""
+    max_priority: jax.Array
+    """float32 () largest priority seen (new transitions enter with it)."""
+
+
+class Batch(NamedTuple):
+    """Sampled transitions with their slots and importance weights."""
+
+    data: Transition
+    index: jax.Array
+    """int32 (B,) slots."""
+    weight: jax.Array
+    """float32 (B,) importance weights (ones for uniform)."""
+
+
+def block_size(capacity: int) -> int:
+    """Slots per priority block: the power of two nearest √capacity."""
+    return 2 ** round(math.log2(math.sqrt(capacity)))
+
+
+def init(example: Transition, capacity: int) -> ReplayState:
+    """Empty buffer shaped after one example transition; ``capacity`` must be a multiple of
+    :func:`block_size` (validated by the learner config)."""
+    data = jax.tree.map(
+        lambda x: jnp.zeros((capacity, *jnp.shape(x)), jnp.asarray(x).dtype), example
+    )
+    n_blocks = capacity // block_size(capacity)
+    return ReplayState(
+        data=data,
+        size=jnp.int32(0),
+        pointer=jnp.int32(0),
+        priority=jnp.zeros((capacity,), jnp.float32),
+        block_sum=jnp.zeros((n_blocks,), jnp.float32),
+        max_priority=jnp.float32(1.0),
+    )
+
+
+def _refresh_blocks(priority: jax.Array, block_sum: jax.Array, slots: jax.Array) -> jax.Array:
+    """Recompute the sums of the blocks holding ``slots`` (any shape) from their slots."""
+    block = priority.shape[0] // block_sum.shape[0]
+    blocks = (slots // block).reshape(-1)
+    sums = priority.reshape(block_sum.shape[0], block)[blocks].sum(axis=-1)
+    return block_sum.at[blocks].set(sums)
+
+
+def insert(state: ReplayState, item: Transition, active: jax.Array | bool = True) -> ReplayState:
+    """Write ``item`` at the pointer with the current max priority; no-op when not ``active``."""
+    capacity = state.priority.shape[0]
+    slot = state.pointer
+    data = jax.tree.map(
+        lambda buf, x: buf.at[slot].set(jnp.where(active, x, buf[slot])), state.data, item
+    )
+    new_p = jnp.where(active, state.max_priority, state.priority[slot])
+    priority = state.priority.at[slot].set(new_p)
+    step = jnp.asarray(active, jnp.int32)
+    return state._replace(
+        data=data,
+        size=jnp.minimum(state.size + step, capacity),
+        pointer=(state.pointer + step) % capacity,
+        priority=priority,
+        block_sum=_refresh_blocks(priority, state.block_sum, slot[None]),
+    )
+
+
+def sample_uniform(state: ReplayState, key: jax.Array, batch_size: int) -> Batch:
+    """``batch_size`` slots drawn uniformly (with replacement) from the filled part."""
+    index = jax.random.randint(key, (batch_size,), 0, jnp.maximum(state.size, 1))
+    data = jax.tree.map(lambda buf: buf[index], state.data)
+    return Batch(data=data, index=index, weight=jnp.ones((batch_size,), jnp.float32))
+
+
+def probabilities(state: ReplayState) -> jax.Array:
+    """P(i) = p_i / Σ p for every slot (zeros for empty slots)."""
+    return state.priority / jnp.sum(state.block_sum)
+
+
+def sample_prioritized(
+    state: ReplayState, key: jax.Array, batch_size: int, beta: jax.Array | float
+) -> Batch:
+    """Stratified proportional sampling with importance weights normalised by the batch max."""
+    n_blocks = state.block_sum.shape[0]
+    block = state.priority.shape[0] // n_blocks
+    total = jnp.sum(state.block_sum)
+    u = (jnp.arange(batch_size) + jax.random.uniform(key, (batch_size,))) / batch_size * total
+    cum_blocks = jnp.cumsum(state.block_sum)
+    last_block = jnp.maximum(state.size - 1, 0) // block
+    blk = jnp.minimum(jnp.sum(cum_blocks[None, :] <= u[:, None], axis=1), last_block)
+    residual = u - (cum_blocks[blk] - state.block_sum[blk])
+    inside = state.priority.reshape(n_blocks, block)[blk]  # (B, block)
+    cum_inside = jnp.cumsum(inside, axis=1)
+    filled = jnp.sum(inside > 0, axis=1)  # empty slots sit at the end of a block
+    offset = jnp.minimum(jnp.sum(cum_inside <= residual[:, None], axis=1), filled - 1)
+    index = (blk * block + jnp.maximum(offset, 0)).astype(jnp.int32)
+    prob = state.priority[index] / total
+    weight = (jnp.maximum(state.size, 1) * prob) ** (-beta)
+    weight = weight / jnp.max(weight)
+    data = jax.tree.map(lambda buf: buf[index], state.data)
+    return Batch(data=data, index=index, weight=weight.astype(jnp.float32))
+
+
+def update_priorities(
+    state: ReplayState,
+    index: jax.Array,
+    td_error: jax.Array,
+    alpha: float,
+    eps: float,
+    bonus: jax.Array | float = 0.0,
+    active: jax.Array | bool = True,
+) -> ReplayState:
+    """Set p_i = (|δ_i| + ε + bonus_i)^α for the sampled slots (no-op when not ``active``).
+
+    A slot drawn twice in one batch gets the same δ both times (same transition, same network),
+    so duplicate writes agree.
+    """
+    new = (jnp.abs(td_error) + eps + bonus) ** alpha
+    new = jnp.where(active, new, state.priority[index])
+    priority = state.priority.at[index].set(new)
+    return state._replace(
+        priority=priority,
+        block_sum=_refresh_blocks(priority, state.block_sum, index),
+        max_priority=jnp.where(
+            active, jnp.maximum(state.max_priority, jnp.max(new)), state.max_priority
+        ),
+    )

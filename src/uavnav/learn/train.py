@@ -1,0 +1,333 @@
+"""Compiled training: ``make_train(config, bank)`` → ``init``, ``run_until``, ``train``.
+
+A whole run is one ``lax.while_loop`` over environment steps, with the seeds under ``vmap``.
+Each seed carries its own episode counter; a seed that has reached the requested episode is
+frozen (every write it would make is masked), so a seed's run is the same whether it trains
+alone, in a batch, or in chunks between checkpoints. ``run_until(state, E)`` advances every seed
+to exactly E episodes; ``train(keys)`` is ``run_until(init(keys), episodes)``.
+
+Per-episode metrics are written into fixed arrays inside the loop, so they come back stacked
+(seeds, episodes) with no host round trip.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from uavnav.learn import replay as rb
+from uavnav.learn.config import LearnerConfig, TrainConfig
+from uavnav.learn.dqn import (
+    MapBank,
+    epsilon_at,
+    greedy_action,
+    loss_fn,
+    shaping_potential,
+    td_targets,
+)
+from uavnav.learn.networks import QParams, apply_mlp, init_mlp
+from uavnav.maps.grid import GridMap
+from uavnav.mdp import core
+from uavnav.mdp.observations import observe
+
+
+class EpisodeTotals(NamedTuple):
+    """Running sums of the current episode."""
+
+    reward: jax.Array
+    steps: jax.Array
+    loss_sum: jax.Array
+    loss_count: jax.Array
+    q_sum: jax.Array
+
+
+class EpisodeMetrics(NamedTuple):
+    """Per-episode results, each (episodes,) per seed."""
+
+    reward: jax.Array
+    """Unshaped return."""
+    steps: jax.Array
+    loss: jax.Array
+    """Mean TD loss over the episode's updates (NaN when none)."""
+    epsilon: jax.Array
+    success: jax.Array
+    mean_q: jax.Array
+    """Mean over the episode's states of max_a Q(s, a)."""
+
+
+class TrainState(NamedTuple):
+    """Everything a seed's run carries from step to step (and what a checkpoint saves)."""
+
+    params: QParams
+    target_params: QParams
+    opt_state: optax.OptState
+    replay: rb.ReplayState | None
+    env: core.EnvState
+    map_index: jax.Array
+    key: jax.Array
+    total_steps: jax.Array
+    updates: jax.Array
+    episode: jax.Array
+    totals: EpisodeTotals
+    metrics: EpisodeMetrics
+
+
+def map_bank(grids: list[GridMap] | GridMap) -> MapBank:
+    """Stack maps of one shape into a bank (a single map is a bank of one)."""
+    grids = [grids] if isinstance(grids, GridMap) else list(grids)
+    shapes = {g.shape for g in grids}
+    if len(shapes) != 1:
+        raise ValueError(f"maps of a bank must share one shape, got {sorted(shapes)}")
+    return MapBank(
+        occupancy=jnp.asarray(np.stack([g.occupancy for g in grids])),
+        start=jnp.asarray(np.array([g.start for g in grids], dtype=np.int32)),
+        goal=jnp.asarray(np.array([g.goal for g in grids], dtype=np.int32)),
+    )
+
+
+def _env_params(bank: MapBank, m: jax.Array) -> core.EnvParams:
+    return core.EnvParams(bank.occupancy[m], bank.start[m], bank.goal[m])
+
+
+def _where(cond: jax.Array, new: object, old: object) -> object:
+    return jax.tree.map(lambda a, b: jnp.where(cond, a, b), new, old)
+
+
+def _zero_totals() -> EpisodeTotals:
+    z = jnp.float32(0.0)
+    return EpisodeTotals(z, jnp.int32(0), z, jnp.int32(0), z)
+
+
+@dataclass(frozen=True)
+class Trainer:
+    """The compiled functions of one configuration (see module docstring)."""
+
+    config: TrainConfig
+    init: Callable[[jax.Array], TrainState]
+    """keys (S, 2) → batched state."""
+    run_until: Callable[[TrainState, jax.Array], TrainState]
+    """Advance every seed to the given episode count."""
+    greedy_q: Callable[[TrainState, jax.Array], jax.Array]
+    """(S, ...) Q-values of observations for every seed."""
+
+    def train(self, keys: jax.Array) -> TrainState:
+        """A whole run for the seeds' keys."""
+        return self.run_until(self.init(keys), jnp.int32(self.config.episodes))
+
+
+def make_optimizer(cfg: LearnerConfig) -> optax.GradientTransformation:
+    """Adam, optionally after global-norm clipping. L2 is in the loss, not the optimiser."""
+    adam = optax.adam(cfg.learning_rate)
+    return (
+        optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), adam)
+        if cfg.max_grad_norm
+        else adam
+    )
+
+
+def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
+    """Build the jitted ``init``/``run_until`` for a config and a bank of maps."""
+    lcfg, mcfg, ocfg = config.learner, config.mdp, config.observation
+    n_maps = bank.occupancy.shape[0]
+    grid_shape = tuple(int(s) for s in bank.occupancy.shape[1:])
+    obs_size = ocfg.size(grid_shape)  # type: ignore[arg-type]
+    episodes = config.episodes
+    optimizer = make_optimizer(lcfg)
+    batch_size = lcfg.effective_batch
+
+    def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
+        return observe(_env_params(bank, m), position, ocfg)
+
+    def init_one(key: jax.Array) -> TrainState:
+        k_net, k_map, k_run = jax.random.split(key, 3)
+        params = init_mlp(k_net, (obs_size, *lcfg.hidden, 6))
+        m = jax.random.randint(k_map, (), 0, n_maps)
+        env = core.reset(_env_params(bank, m))
+        example = rb.Transition(
+            obs=jnp.zeros((obs_size,), jnp.float32),
+            position=jnp.zeros((3,), jnp.int32),
+            action=jnp.int32(0),
+            reward=jnp.float32(0.0),
+            next_obs=jnp.zeros((obs_size,), jnp.float32),
+            next_position=jnp.zeros((3,), jnp.int32),
+            done=jnp.bool_(False),
+            goal=jnp.bool_(False),
+            map_index=jnp.int32(0),
+        )
+        replay = None if lcfg.replay == "none" else rb.init(example, lcfg.buffer_size)
+        nan = jnp.full((episodes,), jnp.nan, jnp.float32)
+        return TrainState(
+            params=params,
+            target_params=params,
+            opt_state=optimizer.init(params),
+            replay=replay,
+            env=env,
+            map_index=m,
+            key=k_run,
+            total_steps=jnp.int32(0),
+            updates=jnp.int32(0),
+            episode=jnp.int32(0),
+            totals=_zero_totals(),
+            metrics=EpisodeMetrics(nan, nan, nan, nan, nan, nan),
+        )
+
+    def step(ts: TrainState, active: jax.Array) -> TrainState:
+        key, k_explore, k_random, k_sample, k_map = jax.random.split(ts.key, 5)
+        m = ts.map_index
+        envp = _env_params(bank, m)
+        position = ts.env.position
+        obs = obs_of(m, position)
+        q = apply_mlp(ts.params, obs)
+        clock = ts.episode if lcfg.epsilon_unit == "episode" else ts.total_steps
+        eps = epsilon_at(clock, lcfg)
+        explore = jax.random.uniform(k_explore) < eps
+        action = jnp.where(
+            explore,
+            jax.random.randint(k_random, (), 0, 6),
+            greedy_action(q, bank, m, position, lcfg),
+        ).astype(jnp.int32)
+
+        res = core.step(envp, ts.env, action, mcfg)
+        next_position = res.state.position
+        learn_reward = res.reward
+        if lcfg.reward_shaping:
+            goal = bank.goal[m]
+            phi = shaping_potential(position, goal, lcfg.shaping_scale)
+            phi_next = jnp.where(
+                res.terminated, 0.0, shaping_potential(next_position, goal, lcfg.shaping_scale)
+            )
+            learn_reward = learn_reward + lcfg.gamma * phi_next - phi
+        item = rb.Transition(
+            obs=obs,
+            position=position,
+            action=action,
+            reward=learn_reward,
+            next_obs=obs_of(m, next_position),
+            next_position=next_position,
+            done=res.terminated,
+            goal=res.outcome == core.OUTCOME_GOAL,
+            map_index=m,
+        )
+
+        # -- learn -------------------------------------------------------------------------
+        steps_done = ts.total_steps + 1
+        do_update = (
+            active & (steps_done >= lcfg.learning_starts) & (steps_done % lcfg.train_every == 0)
+        )
+        replay = ts.replay
+        if lcfg.replay == "none":
+            data = jax.tree.map(lambda x: x[None], item)
+            weight = jnp.ones((1,), jnp.float32)
+            index = None
+        else:
+            replay = rb.insert(replay, item, active)
+            if lcfg.replay == "uniform":
+                batch = rb.sample_uniform(replay, k_sample, batch_size)
+            else:
+                beta = lcfg.per_beta + (1.0 - lcfg.per_beta) * jnp.minimum(
+                    ts.episode.astype(jnp.float32) / episodes, 1.0
+                )
+                batch = rb.sample_prioritized(replay, k_sample, batch_size, beta)
+            data, weight, index = batch.data, batch.weight, batch.index
+        targets = td_targets(
+            ts.target_params,
+            data.next_obs,
+            data.reward,
+            data.done,
+            data.next_position,
+            data.map_index,
+            bank,
+            lcfg,
+        )
+        (_, info), grads = jax.value_and_grad(loss_fn, has_aux=True)(
+            ts.params, ts.target_params, data.obs, data.action, targets, weight, lcfg
+        )
+        deltas, new_opt = optimizer.update(grads, ts.opt_state, ts.params)
+        new_params = optax.apply_updates(ts.params, deltas)
+        params = _where(do_update, new_params, ts.params)
+        opt_state = _where(do_update, new_opt, ts.opt_state)
+        if lcfg.replay == "prioritized":
+            bonus = lcfg.goal_bonus * data.goal.astype(jnp.float32) if lcfg.goal_emphasis else 0.0
+            replay = rb.update_priorities(
+                replay, index, info.td_error, lcfg.per_alpha, lcfg.per_eps, bonus, do_update
+            )
+        updates = ts.updates + do_update.astype(jnp.int32)
+        if lcfg.tau >= 1.0:
+            sync = do_update & (updates % lcfg.target_update == 0)
+            target_params = _where(sync, params, ts.target_params)
+        else:
+            mixed = jax.tree.map(
+                lambda p, t: lcfg.tau * p + (1.0 - lcfg.tau) * t, params, ts.target_params
+            )
+            target_params = _where(do_update, mixed, ts.target_params)
+
+        # -- episode bookkeeping -------------------------------------------------------------
+        t = ts.totals
+        totals = EpisodeTotals(
+            reward=t.reward + res.reward,
+            steps=t.steps + 1,
+            loss_sum=t.loss_sum + jnp.where(do_update, info.td_loss, 0.0),
+            loss_count=t.loss_count + do_update.astype(jnp.int32),
+            q_sum=t.q_sum + jnp.max(q),
+        )
+        done = res.terminated | res.truncated
+        finish = active & done
+        row = jnp.minimum(ts.episode, episodes - 1)
+        values = EpisodeMetrics(
+            reward=totals.reward,
+            steps=totals.steps.astype(jnp.float32),
+            loss=jnp.where(
+                totals.loss_count > 0, totals.loss_sum / jnp.maximum(totals.loss_count, 1), jnp.nan
+            ),
+            epsilon=eps,
+            success=(res.outcome == core.OUTCOME_GOAL).astype(jnp.float32),
+            mean_q=totals.q_sum / totals.steps,
+        )
+        metrics = jax.tree.map(
+            lambda arr, v: arr.at[row].set(jnp.where(finish, v, arr[row])), ts.metrics, values
+        )
+        next_map = jax.random.randint(k_map, (), 0, n_maps) if n_maps > 1 else m
+        env = _where(done, core.reset(_env_params(bank, next_map)), res.state)
+        return TrainState(
+            params=params,
+            target_params=target_params,
+            opt_state=opt_state,
+            replay=replay,
+            env=_where(active, env, ts.env),
+            map_index=jnp.where(active & done, next_map, m),
+            key=jnp.where(active, key, ts.key),
+            total_steps=ts.total_steps + active.astype(jnp.int32),
+            updates=updates,
+            episode=ts.episode + finish.astype(jnp.int32),
+            totals=_where(active, _where(done, _zero_totals(), totals), ts.totals),
+            metrics=metrics,
+        )
+
+    def run_until(state: TrainState, target: jax.Array) -> TrainState:
+        target = jnp.minimum(target, episodes)
+
+        def body(ts: TrainState) -> TrainState:
+            return jax.vmap(lambda s: step(s, s.episode < target))(ts)
+
+        return jax.lax.while_loop(lambda ts: jnp.any(ts.episode < target), body, state)
+
+    def greedy_q(state: TrainState, obs: jax.Array) -> jax.Array:
+        return jax.vmap(lambda p: apply_mlp(p, obs))(state.params)
+
+    return Trainer(
+        config=config,
+        init=jax.jit(jax.vmap(init_one)),
+        run_until=jax.jit(run_until),
+        greedy_q=jax.jit(greedy_q),
+    )
+
+
+def seed_keys(seeds: tuple[int, ...] | list[int]) -> jax.Array:
+    """One independent key per seed (``PRNGKey(seed)``; never shared, only split)."""
+    return jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])

@@ -1,0 +1,1 @@
+"""Trajectories: smooth, flat-output references through waypoints (minimum snap and kin)."""
