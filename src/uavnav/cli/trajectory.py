@@ -1,0 +1,88 @@
+"""``uavnav trajectory``: waypoints file → minimum-snap trajectory → CSV, Crazyswarm, QGC files."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from uavnav.errors import TrajectoryError
+from uavnav.export.crazyswarm import MAX_DEGREE, write_crazyswarm_csv
+from uavnav.export.csv import write_trajectory_csv
+from uavnav.export.qgc import GeoOrigin, write_qgc_plan, write_qgc_wpl
+from uavnav.trajectory.min_derivative import MinSnapTrajectory
+from uavnav.trajectory.timing import optimize_durations, trapezoidal_durations
+
+
+class YawMode(str, Enum):
+    """How the trajectory's yaw is chosen."""
+
+    hold = "hold"
+    velocity = "velocity"
+
+
+def read_waypoints(path: Path) -> np.ndarray:
+    """(N, 3) metres from a CSV (x,y,z per row, optional header) or JSON (list or flight.json)."""
+    if not path.is_file():
+        raise TrajectoryError(f"waypoints file {path} does not exist")
+    if path.suffix.lower() == ".json":
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise TrajectoryError(f"waypoints file {path} is not valid JSON: {exc}") from exc
+        if isinstance(data, list) and data and isinstance(data[0], dict):
+            data = data[0].get("waypoints_m")  # a flight.json record
+        elif isinstance(data, dict):
+            data = data.get("waypoints_m", data.get("waypoints"))
+        points = np.asarray(data, dtype=float) if data is not None else np.zeros((0,))
+    else:
+        try:
+            points = np.genfromtxt(path, delimiter=",", comments="#", ndmin=2)
+        except ValueError as exc:
+            raise TrajectoryError(f"waypoints file {path} is not x,y,z CSV: {exc}") from exc
+        if points.size and np.all(np.isnan(points[0])):
+            points = points[1:]  # header line
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise TrajectoryError(
+            f"waypoints file {path} must hold N rows of x,y,z metres, got shape {points.shape}"
+        )
+    return points
+
+
+def trajectory(
+    waypoints_file: Path = typer.Argument(..., metavar="WAYPOINTS", help="x,y,z CSV or JSON."),
+    out: Path = typer.Option(..., "--out", help="Folder for the exports."),
+    v_max: float = typer.Option(2.0, "--v-max", help="Speed for the trapezoidal timing (m/s)."),
+    a_max: float = typer.Option(2.0, "--a-max", help="Acceleration for the timing (m/s²)."),
+    optimize: bool = typer.Option(
+        False, "--optimize", help="Redistribute segment times (total fixed) to lower the snap."
+    ),
+    yaw: YawMode = typer.Option(YawMode.velocity, "--yaw", help="hold, or face the velocity."),
+    rate: float = typer.Option(50.0, "--rate", help="Sampled CSV rate (Hz)."),
+    lat: float = typer.Option(47.3977, "--lat", help="Latitude of the metric origin (deg)."),
+    lon: float = typer.Option(8.5456, "--lon", help="Longitude of the metric origin (deg)."),
+    alt: float = typer.Option(488.0, "--alt", help="Ellipsoidal height of the origin (m)."),
+) -> None:
+    """Solve a minimum-snap trajectory through WAYPOINTS and write trajectory.csv,
+    crazyswarm.csv, mission.waypoints and mission.plan into --out (x east, y north, z up)."""
+    origin = GeoOrigin(latitude_deg=lat, longitude_deg=lon, altitude_m=alt)
+    points = read_waypoints(waypoints_file)
+    durations = trapezoidal_durations(points, v_max, a_max)
+    if optimize:
+        durations = optimize_durations(points, durations, total_fixed=True).durations
+    traj = MinSnapTrajectory.through(points, durations, yaw=yaw.value)
+    written = [write_trajectory_csv(traj, out / "trajectory.csv", rate_hz=rate)]
+    if traj.position.degree <= MAX_DEGREE:
+        written.append(write_crazyswarm_csv(out / "crazyswarm.csv", traj.position, traj.yaw_spline))
+    written.append(write_qgc_wpl(out / "mission.waypoints", traj.waypoints, origin))
+    written.append(write_qgc_plan(out / "mission.plan", traj.waypoints, origin))
+    summary = {
+        "segments": traj.position.n_segments,
+        "duration_s": round(traj.duration, 6),
+        "snap_cost": traj.snap_cost(),
+        "files": [str(p) for p in written],
+    }
+    typer.echo(json.dumps(summary, indent=2))

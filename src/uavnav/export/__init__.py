@@ -1,0 +1,1 @@
+"""Exports of a solved trajectory: sampled CSV, Crazyswarm polynomial CSV, QGC missions."""

@@ -1,0 +1,94 @@
+"""Crazyswarm polynomial trajectory CSV: the file ``uav_trajectory.Trajectory.loadcsv`` reads.
+
+One row per segment, 33 columns: ``duration,x^0..x^7,y^0..y^7,z^0..z^7,yaw^0..yaw^7``, with each
+axis's coefficients in ascending powers of the segment's local time (seconds), exactly as
+:class:`~uavnav.trajectory.polynomial.PiecewisePolynomial` stores them. The Crazyflie firmware
+evaluates pieces of degree 7 at most, so lower degrees are zero-padded and higher ones refused.
+Positions are metres in the world frame, yaw radians.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from uavnav.errors import ExportError
+from uavnav.export.atomic import write_text_atomic
+from uavnav.trajectory.polynomial import PiecewisePolynomial
+
+#: Highest degree a Crazyswarm piece holds (8 coefficients per axis).
+MAX_DEGREE = 7
+
+HEADER = ",".join(
+    ["duration"] + [f"{axis}^{j}" for axis in ("x", "y", "z", "yaw") for j in range(MAX_DEGREE + 1)]
+)
+
+
+def crazyswarm_rows(
+    position: PiecewisePolynomial, yaw: PiecewisePolynomial | None = None
+) -> np.ndarray:
+    """(S, 33) rows; ``yaw`` (dim 1) must share the position's durations, zero when omitted."""
+    if position.dim != 3:
+        raise ExportError(f"Crazyswarm needs a 3D position polynomial, got dim {position.dim}")
+    if position.degree > MAX_DEGREE:
+        raise ExportError(
+            f"Crazyswarm pieces hold degree ≤ {MAX_DEGREE} (8 coefficients per axis); the "
+            f"position polynomial has degree {position.degree} (order r ≤ 4 fits)"
+        )
+    pos = position.with_degree(MAX_DEGREE).coefficients  # (S, 8, 3)
+    yaw_coeffs = np.zeros((position.n_segments, MAX_DEGREE + 1))
+    if yaw is not None:
+        if yaw.dim != 1:
+            raise ExportError(f"yaw polynomial must have dim 1, got {yaw.dim}")
+        if yaw.degree > MAX_DEGREE:
+            raise ExportError(
+                f"Crazyswarm pieces hold degree ≤ {MAX_DEGREE}; the yaw polynomial has degree "
+                f"{yaw.degree}"
+            )
+        if yaw.n_segments != position.n_segments or not np.allclose(
+            yaw.durations, position.durations, rtol=1e-12, atol=0
+        ):
+            raise ExportError(
+                f"yaw has {yaw.n_segments} segments / durations that differ from the position's "
+                f"{position.n_segments}; Crazyswarm stores one duration per row"
+            )
+        yaw_coeffs = yaw.with_degree(MAX_DEGREE).coefficients[:, :, 0]
+    return np.column_stack(
+        [position.durations, pos[:, :, 0], pos[:, :, 1], pos[:, :, 2], yaw_coeffs]
+    )
+
+
+def write_crazyswarm_csv(
+    path: str | os.PathLike[str],
+    position: PiecewisePolynomial,
+    yaw: PiecewisePolynomial | None = None,
+) -> Path:
+    """Write the 33-column CSV atomically (full double precision); returns the path."""
+    rows = crazyswarm_rows(position, yaw)
+    buffer = io.StringIO()
+    np.savetxt(buffer, rows, delimiter=",", fmt="%.17g", header=HEADER, comments="")
+    return write_text_atomic(path, buffer.getvalue())
+
+
+def read_crazyswarm_csv(
+    path: str | os.PathLike[str],
+) -> tuple[PiecewisePolynomial, PiecewisePolynomial]:
+    """Position and yaw polynomials back from a Crazyswarm CSV (skipping its header line)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ExportError(f"Crazyswarm CSV {path} does not exist")
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise ExportError(f"Crazyswarm CSV {path} is not numeric CSV: {exc}") from exc
+    if data.shape[1] != 1 + 4 * (MAX_DEGREE + 1):
+        raise ExportError(f"Crazyswarm CSV {path} has {data.shape[1]} columns, expected 33")
+    k = MAX_DEGREE + 1
+    coeffs = np.stack(
+        [data[:, 1 : 1 + k], data[:, 1 + k : 1 + 2 * k], data[:, 1 + 2 * k : 1 + 3 * k]], axis=2
+    )
+    yaw = data[:, 1 + 3 * k :, None]
+    return PiecewisePolynomial(coeffs, data[:, 0]), PiecewisePolynomial(yaw, data[:, 0])

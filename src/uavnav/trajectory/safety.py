@@ -1,0 +1,248 @@
+"""Make a smooth trajectory safe: keep it clear of obstacles, then slow it until it is flyable.
+
+A minimum-snap spline cuts corners and overshoots between waypoints, so a path that is clear as
+straight lines may not be clear as a spline. :func:`ensure_clear` samples the spline against the
+obstacles grown by a clearance (metres) and, where a segment leaves free space, adds that
+segment's straight-line midpoint as a waypoint and solves again; for a line-of-sight-pruned path
+the midpoint is free, and each insertion pulls the spline toward the chord.
+:func:`stretch_until_feasible` slows the whole trajectory uniformly until a feasibility check
+(thrust, tilt, body rates — the flight model's business, passed in as a callback) passes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Generic, Protocol, TypeVar
+
+import numpy as np
+
+from uavnav.errors import TrajectoryError
+from uavnav.maps.grid import GridMap
+from uavnav.trajectory.min_derivative import _as_waypoints
+from uavnav.trajectory.polynomial import PiecewisePolynomial
+
+
+class WaypointTrajectory(Protocol):
+    """A solved trajectory that knows its waypoints: segment i joins waypoints i and i+1."""
+
+    @property
+    def position(self) -> PiecewisePolynomial: ...
+
+    @property
+    def waypoints(self) -> np.ndarray: ...
+
+
+Traj = TypeVar("Traj", bound=WaypointTrajectory)
+Ref = TypeVar("Ref")
+
+
+class ClearanceMap:
+    """Distance queries against a grid's obstacles: is a metric point at least ``clearance`` away?
+
+    Obstacles are the occupied cells as boxes (rectangular cells allowed); with
+    ``boundary_is_obstacle`` the outside of the grid counts as obstacle too (the ground, the
+    walls of the mapped volume), and a point outside the grid is always unsafe.
+    """
+
+    def __init__(
+        self, grid: GridMap, clearance_m: float, boundary_is_obstacle: bool = True
+    ) -> None:
+        clearance_m = float(clearance_m)
+        if not (math.isfinite(clearance_m) and clearance_m >= 0):
+            raise TrajectoryError(f"clearance_m must be non-negative and finite, got {clearance_m}")
+        self.grid = grid
+        self.clearance = clearance_m
+        self.boundary_is_obstacle = boundary_is_obstacle
+        cell = np.asarray(grid.cell_size)
+        reach = np.ceil(clearance_m / cell).astype(int)  # cells a clearance can span per axis
+        axes = [np.arange(-k, k + 1) for k in reach]
+        self._offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+    def is_safe(self, points: np.ndarray) -> np.ndarray:
+        """(n,) bool: inside the grid and farther than the clearance from every obstacle."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        grid = self.grid
+        origin = np.asarray(grid.origin)
+        cell = np.asarray(grid.cell_size)
+        shape = np.array(grid.shape)
+        home = grid.to_cell(points)
+        safe = grid.is_free(home)
+        for chunk in np.array_split(np.arange(points.shape[0]), max(1, points.shape[0] // 4096)):
+            if chunk.size == 0:
+                continue
+            idx = chunk[safe[chunk]]
+            if idx.size == 0 or self.clearance == 0:
+                continue
+            cells = home[idx][:, None, :] + self._offsets[None]  # (n, K, 3)
+            inside = np.all((cells >= 0) & (cells < shape), axis=-1)
+            clipped = np.clip(cells, 0, shape - 1)
+            blocked = grid.occupancy[clipped[..., 0], clipped[..., 1], clipped[..., 2]]
+            blocked = np.where(inside, blocked, self.boundary_is_obstacle)
+            lo = origin + cells * cell
+            p = points[idx][:, None, :]
+            gap = np.maximum(np.maximum(lo - p, 0.0), p - (lo + cell))
+            near = np.einsum("nkc,nkc->nk", gap, gap) < self.clearance**2
+            safe[idx] = ~np.any(blocked & near, axis=1)
+        return safe
+
+
+def sample_segments(
+    position: PiecewisePolynomial, spacing: float, min_samples: int = 8
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points along every segment no farther than ``spacing`` apart, and their segment index."""
+    points, owners = [], []
+    for i in range(position.n_segments):
+        t0, t1 = position.breakpoints[i], position.breakpoints[i + 1]
+        n = min_samples
+        while True:
+            pts = position.evaluate(np.linspace(t0, t1, n + 1))
+            step = float(np.max(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+            if step <= spacing or n >= 1 << 20:
+                break
+            n = max(2 * n, math.ceil(n * step / spacing) + 1)
+        points.append(pts)
+        owners.append(np.full(pts.shape[0], i))
+    return np.concatenate(points), np.concatenate(owners)
+
+
+@dataclass(frozen=True)
+class ClearResult(Generic[Traj]):
+    """What :func:`ensure_clear` returns."""
+
+    trajectory: Traj
+    """The clear trajectory."""
+    waypoints: np.ndarray
+    """Its waypoints, inserted midpoints included."""
+    insertions: int
+    """Midpoints added."""
+
+
+def ensure_clear(
+    build: Callable[[np.ndarray], Traj],
+    waypoints: np.ndarray,
+    grid: GridMap,
+    clearance_m: float,
+    max_insertions: int = 32,
+    spacing_fraction: float = 0.25,
+    boundary_is_obstacle: bool = True,
+) -> ClearResult[Traj]:
+    """Solve ``build(waypoints)`` and insert segment midpoints until the trajectory is clear.
+
+    ``build`` maps (N, 3) metric waypoints to a solved trajectory (it picks the durations, e.g.
+    from :func:`~uavnav.trajectory.timing.trapezoidal_durations`). Samples are at most
+    ``spacing_fraction`` × the smallest cell edge apart. Raises :class:`TrajectoryError` naming
+    the segment and the point when a midpoint to insert is itself unsafe (the straight line is
+    not clear) or when ``max_insertions`` midpoints did not clear it.
+    """
+    if not (0 < spacing_fraction <= 1):
+        raise TrajectoryError(f"spacing_fraction must be in (0, 1], got {spacing_fraction}")
+    if int(max_insertions) != max_insertions or max_insertions < 0:
+        raise TrajectoryError(
+            f"max_insertions must be a non-negative integer, got {max_insertions}"
+        )
+    w = _as_waypoints(waypoints)
+    if w.shape[1] != 3:
+        raise TrajectoryError(f"waypoints must be (N, 3) metres, got shape {w.shape}")
+    field = ClearanceMap(grid, clearance_m, boundary_is_obstacle)
+    unsafe_waypoints = np.flatnonzero(~field.is_safe(w))
+    if unsafe_waypoints.size:
+        i = int(unsafe_waypoints[0])
+        raise TrajectoryError(
+            f"waypoint {i} {w[i].tolist()} (cell {grid.to_cell(w[i]).tolist()}) is within "
+            f"{clearance_m} m of an obstacle or outside the grid"
+        )
+    spacing = spacing_fraction * min(grid.cell_size)
+    inserted = 0
+    while True:
+        traj = build(w)
+        used = np.asarray(traj.waypoints, dtype=float)
+        points, owner = sample_segments(traj.position, spacing)
+        bad = ~field.is_safe(points)
+        if not bad.any():
+            return ClearResult(trajectory=traj, waypoints=used, insertions=inserted)
+        segments = np.unique(owner[bad])
+        first = int(np.flatnonzero(bad)[0])
+        where = (
+            f"segment {int(owner[first])} (waypoints {used[owner[first]].tolist()} → "
+            f"{used[owner[first] + 1].tolist()}) leaves free space at {points[first].tolist()}"
+        )
+        if inserted + segments.size > max_insertions:
+            raise TrajectoryError(
+                f"trajectory still not clear by {clearance_m} m after {inserted} midpoint "
+                f"insertions (limit {max_insertions}): {where}"
+            )
+        mids = 0.5 * (used[segments] + used[segments + 1])
+        mid_bad = np.flatnonzero(~field.is_safe(mids))
+        if mid_bad.size:
+            s = int(segments[mid_bad[0]])
+            raise TrajectoryError(
+                f"segment {s}'s straight line from {used[s].tolist()} to {used[s + 1].tolist()} "
+                f"is not clear by {clearance_m} m at its midpoint {mids[mid_bad[0]].tolist()}; "
+                "its waypoints do not have line of sight with that clearance"
+            )
+        w = np.insert(used, segments + 1, mids, axis=0)
+        inserted += int(segments.size)
+
+
+@dataclass(frozen=True)
+class StretchResult(Generic[Ref]):
+    """What :func:`stretch_until_feasible` returns."""
+
+    trajectory: Ref
+    """The feasible trajectory (durations × factor)."""
+    factor: float
+    """Time scale applied, ≥ 1 (1 when already feasible)."""
+    active_bound: str | None
+    """The bound the check named at the largest infeasible factor tried; None if never violated."""
+
+
+def stretch_until_feasible(
+    build: Callable[[float], Ref],
+    check: Callable[[Ref], str | None],
+    growth: float = 1.25,
+    max_factor: float = 20.0,
+    rtol: float = 0.01,
+) -> StretchResult[Ref]:
+    """Smallest time scale (within ``rtol``) at which ``check(build(factor))`` passes.
+
+    ``build(factor)`` returns the trajectory with every duration multiplied by ``factor`` (e.g.
+    ``traj.time_scaled``); ``check`` returns None when it is flyable, else the name of the bound
+    it breaks (``"thrust"``, ``"tilt"``, ``"body_rate"``, …). Factors grow geometrically by
+    ``growth`` until the check passes, then bisection narrows the bracket to ``rtol``.
+    """
+    if not (growth > 1 and math.isfinite(growth)):
+        raise TrajectoryError(f"growth must be a finite factor > 1, got {growth}")
+    if not (max_factor >= 1 and math.isfinite(max_factor)):
+        raise TrajectoryError(f"max_factor must be ≥ 1 and finite, got {max_factor}")
+    if not (0 < rtol < 1):
+        raise TrajectoryError(f"rtol must be in (0, 1), got {rtol}")
+    traj = build(1.0)
+    violated = check(traj)
+    if violated is None:
+        return StretchResult(trajectory=traj, factor=1.0, active_bound=None)
+    low, active = 1.0, violated
+    high = 1.0
+    while True:
+        high = min(high * growth, max_factor)
+        candidate = build(high)
+        violated = check(candidate)
+        if violated is None:
+            break
+        low, active = high, violated
+        if high >= max_factor:
+            raise TrajectoryError(
+                f"trajectory still breaks the {violated!r} limit when slowed {max_factor}× "
+                "(max_factor); the limits cannot be met by slowing down"
+            )
+    good = candidate
+    while high - low > rtol * high:
+        mid = 0.5 * (low + high)
+        candidate = build(mid)
+        violated = check(candidate)
+        if violated is None:
+            high, good = mid, candidate
+        else:
+            low, active = mid, violated
+    return StretchResult(trajectory=good, factor=high, active_bound=active)
