@@ -1,0 +1,128 @@
+"""The flight animation: every learner's quadrotor flying its trajectory through the obstacles.
+
+flight.json carries positions, not attitude, so the frame's tilt is recovered from the flown
+acceleration by differential flatness: a quadrotor's thrust axis is parallel to a + g·e_z, and
+the yaw is drawn as zero (arms along x ± y). All learners fly at once on one clock (seconds), so
+a faster trajectory lands first. GIF always (Pillow); MP4 too when ``ffmpeg`` is on PATH.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+
+from uavnav.report.config import ReportConfig
+from uavnav.report.figures import draw_obstacles_3d, draw_start_goal_3d, setup_axes_3d
+from uavnav.report.files import atomic_path
+from uavnav.report.rundata import Flight, RunData
+from uavnav.report.style import ANIMATION_DPI, FIGSIZE, learner_color
+
+GRAVITY = 9.81  # m/s²
+
+
+def thrust_axes(flight: Flight) -> np.ndarray:
+    """(n, 3) unit thrust axis at each sample: (a + g e_z)/|·|, a from finite differences."""
+    t, p = flight.t, flight.flown
+    if len(t) < 3:
+        return np.tile([0.0, 0.0, 1.0], (len(t), 1))
+    vel = np.gradient(p, t, axis=0)
+    acc = np.gradient(vel, t, axis=0)
+    b3 = acc + np.array([0.0, 0.0, GRAVITY])
+    return b3 / np.linalg.norm(b3, axis=1, keepdims=True)
+
+
+def frame_arms(position: np.ndarray, b3: np.ndarray, arm: float) -> np.ndarray:
+    """The X frame's two arms as 4 points (arm1 a, arm1 b, arm2 a, arm2 b) in metres, yaw 0."""
+    b1c = np.array([1.0, 0.0, 0.0])
+    b2 = np.cross(b3, b1c)
+    b2 /= np.linalg.norm(b2)
+    b1 = np.cross(b2, b3)
+    d1, d2 = (b1 + b2) / np.sqrt(2), (b1 - b2) / np.sqrt(2)
+    return np.array(
+        [position + arm * d1, position - arm * d1, position + arm * d2, position - arm * d2]
+    )
+
+
+def _sample(flight: Flight, values: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """``values`` (n, 3) at ``times``, held at the last sample after landing."""
+    return np.stack([np.interp(times, flight.t, values[:, k]) for k in range(3)], axis=1)
+
+
+def write_animation(run: RunData, path: Path, config: ReportConfig | None = None) -> list[Path]:
+    """Write ``path`` (.gif) and, with ffmpeg, the same animation as .mp4; returns both paths.
+
+    One flight per learner (its representative seed). A run where nothing flew still gets a GIF
+    of the map with a note, so the report never links to a missing file.
+    """
+    cfg = config or ReportConfig()
+    grid = run.grid
+    flights = {}
+    for name, learner in run.learners.items():
+        f = learner.flight(learner.representative_seed())
+        if f is not None:
+            flights[name] = f
+    duration = max((float(f.t[-1] - f.t[0]) for f in flights.values()), default=1.0)
+    n_frames = cfg.animation_frames
+    times = np.linspace(0.0, duration, n_frames)
+    arm = 0.5 * min(grid.cell_size)
+
+    fig = plt.figure(figsize=FIGSIZE["animation"], dpi=ANIMATION_DPI)
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.93)
+    draw_obstacles_3d(ax, grid, alpha=0.15)
+    draw_start_goal_3d(ax, grid)
+    setup_axes_3d(ax, grid)
+    tracks = {}
+    for name, f in flights.items():
+        color = learner_color(name)
+        pos = _sample(f, f.flown, f.t[0] + times)
+        b3 = _sample(f, thrust_axes(f), f.t[0] + times)
+        b3 /= np.linalg.norm(b3, axis=1, keepdims=True)
+        ax.plot(*f.reference.T, color=color, linewidth=0.8, linestyle=":", alpha=0.6)
+        (trail,) = ax.plot([], [], [], color=color, linewidth=2.0, label=f"{name} (seed {f.seed})")
+        (arm1,) = ax.plot([], [], [], color="black", linewidth=2.2)
+        (arm2,) = ax.plot([], [], [], color=color, linewidth=2.2)
+        tracks[name] = (pos, b3, trail, arm1, arm2)
+    if not flights:
+        ax.text2D(
+            0.5,
+            0.5,
+            "no learner reached the goal: nothing flown",
+            transform=ax.transAxes,
+            ha="center",
+        )
+    ax.legend(loc="upper left", fontsize=7)
+    title = ax.set_title("")
+
+    def draw(i: int) -> list:
+        artists = [title]
+        for pos, b3, trail, arm1, arm2 in tracks.values():
+            trail.set_data_3d(*pos[: i + 1].T)
+            pts = frame_arms(pos[i], b3[i], arm)
+            arm1.set_data_3d(*pts[:2].T)
+            arm2.set_data_3d(*pts[2:].T)
+            artists += [trail, arm1, arm2]
+        title.set_text(f"t = {times[i]:5.1f} s  (dotted: reference, X: quadrotor)")
+        return artists
+
+    anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)
+    path = Path(path)
+    written = []
+    with atomic_path(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=cfg.animation_fps))
+    written.append(path)
+    if shutil.which("ffmpeg"):
+        mp4 = path.with_suffix(".mp4")
+        with atomic_path(mp4) as tmp:
+            anim.save(tmp, writer=FFMpegWriter(fps=cfg.animation_fps, bitrate=900))
+        written.append(mp4)
+    plt.close(fig)
+    return written

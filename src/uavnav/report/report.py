@@ -1,0 +1,161 @@
+"""``build_report``: a finished compare run folder → figures, animation, viewer and the report.
+
+The report's numbers all come from :func:`~uavnav.report.summary.summarize_run`, which is also
+written as ``summary.json``, so a reader (or a test) can recompute every one of them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from uavnav.report.animation import write_animation
+from uavnav.report.config import ReportConfig
+from uavnav.report.figures import write_figures
+from uavnav.report.files import write_text
+from uavnav.report.markdown import to_html
+from uavnav.report.rundata import RunData, load_run
+from uavnav.report.summary import DEFINITIONS, summarize_run
+from uavnav.report.viewer import write_viewer
+
+_LIBRARIES = ("uavnav", "python", "jax", "numpy")
+
+
+def _est(entry: dict[str, Any], digits: int = 2, scale: float = 1.0, how: str = "iqm") -> str:
+    e = entry[how]
+    if e["value"] is None:
+        return "n/a"
+    v, lo, hi = (scale * e[k] for k in ("value", "low", "high"))
+    return f"{v:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def learner_table(summary: dict[str, Any]) -> list[str]:
+    """The per-learner table (markdown lines): IQM [95 % CI] over seeds."""
+    ref = summary["references"]
+    head = (
+        "| learner | seeds | episodes to 100 % (W-window) | final success rate % | "
+        "greedy success % | greedy steps (A*: {a}) | waypoint length, cells | flown length, "
+        "cells (any-angle: {aa:.2f}) | tracking RMSE, cm |"
+    ).format(a=ref["astar"]["steps"], aa=ref["anyangle"]["length"])
+    lines = [head, "|" + "---|" * 9]
+    for name, e in summary["learners"].items():
+        full = e["episodes_to_full_success"]
+        reached = f"{full['reached']}/{full['of']} reached"
+        to_full = f"{_est(full, 0)}" if full["iqm"]["value"] is not None else "n/a"
+        lines.append(
+            f"| **{name}** | {len(e['seeds'])} | {to_full} ({reached}, W = {min(e['window'])}) "
+            f"| {_est(e['final_success_rate'], 1, 100)} "
+            f"| {_est(e['greedy_success'], 0, 100, 'mean')} "
+            f"| {_est(e['greedy_steps'], 1)} | {_est(e['planned_length_cells'])} "
+            f"| {_est(e['flown_length_cells'])} | {_est(e['tracking_rmse_m'], 2, 100)} |"
+        )
+    return lines
+
+
+def improvement_table(summary: dict[str, Any]) -> list[str]:
+    """P(proposed better than X) [95 % CI] on final return and on flown length."""
+    if not summary["proposed_vs"]:
+        return ["The run has no `proposed` learner, so no probability of improvement."]
+    lines = [
+        "| proposed vs | P(higher final return) | P(shorter flown path) |",
+        "|---|---|---|",
+    ]
+    for name, e in summary["proposed_vs"].items():
+        cells = []
+        for key in ("final_return", "flown_length_cells"):
+            p = e[key]
+            cells.append(
+                "n/a"
+                if p["value"] is None
+                else f"{p['value']:.2f} [{p['low']:.2f}, {p['high']:.2f}]"
+            )
+        lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return lines
+
+
+def render_markdown(
+    run: RunData, summary: dict[str, Any], figures: list[Path], animation: list[Path]
+) -> str:
+    """The report as markdown; images linked by path relative to the run folder."""
+    s = summary["settings"]
+    conf = f"{100 * s['confidence']:.0f} %"
+    m = summary["map"]
+    man = run.manifest
+    out = [
+        f"# uavnav comparison on map '{m['name']}'",
+        "",
+        f"Map {m['shape'][0]}×{m['shape'][1]}×{m['shape'][2]} cells of "
+        f"{m['cell_size'][0]} m, {100 * m['density']:.1f} % obstacles, start {m['start']}, "
+        f"goal {m['goal']}. References: A* {summary['references']['astar']['steps']} steps "
+        f"({summary['references']['astar']['length']:.2f} cells), any-angle "
+        f"{summary['references']['anyangle']['length']:.2f} cells.",
+        "",
+        "## Results per learner",
+        "",
+        f"Each cell: interquartile mean over seeds [{conf} percentile bootstrap CI, "
+        f"{s['resamples']} resamples, seed {s['bootstrap_seed']}]. W is the success window "
+        f"({s['success_window']} episodes, or the run's length if shorter). Greedy success is "
+        "the mean over seeds (the share of seeds whose greedy roll-out reached the goal).",
+        "",
+        *learner_table(summary),
+        "",
+        "## Probability that proposed beats each learner",
+        "",
+        "P(X > Y) over pairs of seeds, ties counted ½; final return is the mean unshaped return "
+        f"over each seed's last W episodes; path length is the flown length in grid units. "
+        f"[{conf} bootstrap CI]",
+        "",
+        *improvement_table(summary),
+        "",
+        "## The paper's claims, checked against this run",
+        "",
+    ]
+    for c in summary["claims"]:
+        out.append(f"- **{c['verdict']}** — *{c['claim']}*: {c['text']}")
+    out += ["", "## Figures", ""]
+    for path in figures:
+        rel = path.relative_to(run.root).as_posix()
+        out += [f"![{path.stem}]({rel})", ""]
+    for path in animation:
+        rel = path.relative_to(run.root).as_posix()
+        out += [f"Animation: [{rel}]({rel})" if path.suffix == ".mp4" else f"![flight]({rel})", ""]
+    out += ["Interactive 3D viewer: [viewer.html](viewer.html)", "", "## Definitions", ""]
+    out += [f"- `{k}`: {v}" for k, v in DEFINITIONS.items()]
+    out += [
+        "",
+        "## Run",
+        "",
+        f"- seeds: {man.get('seeds')}",
+        f"- command: `{' '.join(str(c) for c in man.get('command', []))}`",
+        f"- created: {man.get('created')}",
+        "- versions: " + ", ".join(f"{k} {man.get(k)}" for k in _LIBRARIES if k in man),
+        "",
+        "Resolved config (`config.yaml`):",
+        "",
+        "```yaml",
+        run.config_text.rstrip(),
+        "```",
+        "",
+    ]
+    return "\n".join(out)
+
+
+def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Path:
+    """Rebuild everything a compare run shows from its files; returns ``report.html``'s path.
+
+    Writes ``figures/*.png``, ``animation.gif`` (+ ``.mp4`` with ffmpeg), ``viewer.html``,
+    ``summary.json``, ``report.md`` and ``report.html`` into ``run_dir``.
+    """
+    cfg = config or ReportConfig()
+    run = load_run(run_dir)
+    summary = summarize_run(run, cfg)
+    write_text(run.root / "summary.json", json.dumps(summary, indent=2))
+    figures = write_figures(run, summary, run.root / "figures", cfg)
+    animation = write_animation(run, run.root / "animation.gif", cfg)
+    write_viewer(run, run.root / "viewer.html")
+    markdown = render_markdown(run, summary, figures, animation)
+    write_text(run.root / "report.md", markdown)
+    return write_text(
+        run.root / "report.html", to_html(markdown, title=f"uavnav report: {run.grid.name}")
+    )

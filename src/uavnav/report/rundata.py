@@ -1,0 +1,345 @@
+"""Read a finished ``uavnav compare`` folder (docs/run-folder.md) into typed records.
+
+Everything the report draws comes from these files, so a missing or malformed file is refused
+here, up front, with a :class:`~uavnav.errors.RunFolderError` naming the file and what was
+expected, before any figure is drawn.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from uavnav.errors import MapError, RunFolderError
+from uavnav.maps import GridMap
+from uavnav.report.style import learner_order
+
+#: Columns of ``metrics.csv``, in the documented order.
+METRIC_COLUMNS: tuple[str, ...] = (
+    "variant",
+    "seed",
+    "episode",
+    "reward",
+    "steps",
+    "loss",
+    "epsilon",
+    "success",
+    "success_rate",
+    "mean_q",
+)
+#: The numeric per-episode curves of ``metrics.csv``.
+CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
+
+_EVAL_SEED_KEYS = ("seed", "success", "steps", "outcome", "path", "greedy_actions")
+_FLIGHT_KEYS = (
+    "label",
+    "seed",
+    "grid_path",
+    "waypoints_cells",
+    "planned_length_cells",
+    "rmse_m",
+    "t",
+    "reference",
+    "flown",
+)
+
+
+@dataclass(frozen=True)
+class SeedMetrics:
+    """One seed's training log: every column of ``metrics.csv`` as an array over episodes."""
+
+    seed: int
+    episode: np.ndarray
+    """Episode labels as written, sorted ascending (int)."""
+    columns: dict[str, np.ndarray]
+    """``reward, steps, loss, epsilon, success, success_rate, mean_q`` (float, NaN kept)."""
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.episode)
+
+
+@dataclass(frozen=True)
+class GreedyEval:
+    """One seed's greedy roll-out from ``eval.json``."""
+
+    seed: int
+    success: bool
+    steps: int
+    outcome: str
+    path: np.ndarray
+    """Visited cells (n, 3), start inclusive."""
+    greedy_actions: np.ndarray
+    """(R, C, A) action index per cell, −1 on obstacles."""
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One flown path from ``flight/<variant>.json``; positions in metres, times in seconds."""
+
+    seed: int
+    grid_path: np.ndarray
+    waypoints_cells: np.ndarray
+    planned_length_cells: float
+    rmse_m: float
+    t: np.ndarray
+    reference: np.ndarray
+    flown: np.ndarray
+    record: dict[str, Any]
+    """The record as read (every other documented field)."""
+
+
+@dataclass(frozen=True)
+class LearnerRun:
+    """Everything one learner left in the run folder."""
+
+    name: str
+    metrics: dict[int, SeedMetrics]
+    evals: dict[int, GreedyEval]
+    flights: list[Flight]
+
+    @property
+    def seeds(self) -> list[int]:
+        return sorted(self.metrics)
+
+    def representative_seed(self) -> int:
+        """The seed drawn in single-seed views: the first that flew, else the first evaluated."""
+        flown = sorted({f.seed for f in self.flights})
+        if flown:
+            return flown[0]
+        ok = sorted(s for s, e in self.evals.items() if e.success)
+        return ok[0] if ok else sorted(self.evals)[0]
+
+    def flight(self, seed: int) -> Flight | None:
+        return next((f for f in self.flights if f.seed == seed), None)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A planner reference from ``references.json`` (grid cells / grid units)."""
+
+    steps: int
+    length: float
+    waypoints: np.ndarray
+
+
+@dataclass(frozen=True)
+class RunData:
+    """A finished compare run, validated."""
+
+    root: Path
+    grid: GridMap
+    manifest: dict[str, Any]
+    config: dict[str, Any]
+    config_text: str
+    references: dict[str, Reference]
+    learners: dict[str, LearnerRun]
+
+
+def _need(path: Path, what: str) -> Path:
+    if not path.exists():
+        raise RunFolderError(
+            f"{path} is missing: {path.parent if what != 'folder' else path} is not a finished "
+            f"`uavnav compare` run ({what} expected, see docs/run-folder.md)"
+        )
+    return path
+
+
+def _read_json(path: Path, what: str) -> Any:
+    _need(path, what)
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise RunFolderError(f"{path} is not valid JSON ({what}): {exc}") from exc
+
+
+def _cells(value: Any, where: str, *, allow_empty: bool = False) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.size == 0 and allow_empty:
+        return arr.reshape(0, 3)
+    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
+        raise RunFolderError(f"{where} must be a non-empty list of [x, y, z] triples")
+    return arr
+
+
+def read_metrics(path: Path, variant: str) -> dict[int, SeedMetrics]:
+    """Parse ``metrics.csv`` into one :class:`SeedMetrics` per seed."""
+    _need(path, "training metrics")
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        header = reader.fieldnames or []
+        missing = [c for c in METRIC_COLUMNS if c not in header]
+        if missing:
+            raise RunFolderError(
+                f"{path} lacks column(s) {missing}; expected {', '.join(METRIC_COLUMNS)}"
+            )
+        rows: dict[int, list[dict[str, str]]] = {}
+        for line, row in enumerate(reader, start=2):
+            if row["variant"] != variant:
+                raise RunFolderError(
+                    f"{path} line {line}: variant {row['variant']!r}, expected {variant!r} "
+                    "(the folder's name)"
+                )
+            try:
+                rows.setdefault(int(row["seed"]), []).append(row)
+            except ValueError:
+                raise RunFolderError(
+                    f"{path} line {line}: seed {row['seed']!r} is not an integer"
+                ) from None
+    if not rows:
+        raise RunFolderError(f"{path} has no episodes")
+    out: dict[int, SeedMetrics] = {}
+    for seed, seed_rows in rows.items():
+        try:
+            episode = np.array([int(r["episode"]) for r in seed_rows])
+            cols = {
+                c: np.array([float(r[c]) if r[c] != "" else math.nan for r in seed_rows])
+                for c in (*CURVES, "success")
+            }
+        except ValueError as exc:
+            raise RunFolderError(f"{path}, seed {seed}: a value is not a number ({exc})") from exc
+        order = np.argsort(episode, kind="stable")
+        out[seed] = SeedMetrics(
+            seed=seed, episode=episode[order], columns={c: v[order] for c, v in cols.items()}
+        )
+    return out
+
+
+def read_eval(path: Path, grid: GridMap) -> dict[int, GreedyEval]:
+    """Parse ``eval.json``; greedy action fields must have the map's shape."""
+    data = _read_json(path, "greedy evaluation")
+    seeds = data.get("seeds") if isinstance(data, dict) else None
+    if not isinstance(seeds, list) or not seeds:
+        raise RunFolderError(f"{path} must hold a non-empty list under 'seeds'")
+    out: dict[int, GreedyEval] = {}
+    for i, rec in enumerate(seeds):
+        where = f"{path} seeds[{i}]"
+        lacking = [k for k in _EVAL_SEED_KEYS if k not in rec]
+        if lacking:
+            raise RunFolderError(f"{where} lacks key(s) {lacking}")
+        actions = np.asarray(rec["greedy_actions"], dtype=np.int64)
+        if actions.shape != grid.shape:
+            raise RunFolderError(
+                f"{where}: greedy_actions has shape {actions.shape}, expected the map's "
+                f"{grid.shape}"
+            )
+        if actions.min() < -1 or actions.max() > 5:
+            raise RunFolderError(f"{where}: greedy_actions must be -1 (obstacle) or 0..5")
+        if rec["outcome"] not in ("goal", "obstacle", "timeout"):
+            raise RunFolderError(
+                f"{where}: outcome {rec['outcome']!r}, expected goal, obstacle or timeout"
+            )
+        seed = int(rec["seed"])
+        out[seed] = GreedyEval(
+            seed=seed,
+            success=bool(rec["success"]),
+            steps=int(rec["steps"]),
+            outcome=str(rec["outcome"]),
+            path=_cells(rec["path"], f"{where}.path").astype(np.int64),
+            greedy_actions=actions,
+        )
+    return out
+
+
+def read_flights(path: Path) -> list[Flight]:
+    """Parse a ``flight.json`` list of flown paths."""
+    data = _read_json(path, "flight records")
+    if not isinstance(data, list):
+        raise RunFolderError(f"{path} must hold a list of flight records")
+    out = []
+    for i, rec in enumerate(data):
+        where = f"{path} [{i}]"
+        lacking = [k for k in _FLIGHT_KEYS if k not in rec]
+        if lacking:
+            raise RunFolderError(f"{where} lacks key(s) {lacking}")
+        t = np.asarray(rec["t"], dtype=float)
+        ref = _cells(rec["reference"], f"{where}.reference")
+        flown = _cells(rec["flown"], f"{where}.flown")
+        if not (len(t) == len(ref) == len(flown)):
+            raise RunFolderError(
+                f"{where}: t, reference and flown must have one entry per sample, got "
+                f"{len(t)}, {len(ref)}, {len(flown)}"
+            )
+        out.append(
+            Flight(
+                seed=int(rec["seed"]),
+                grid_path=_cells(rec["grid_path"], f"{where}.grid_path"),
+                waypoints_cells=_cells(rec["waypoints_cells"], f"{where}.waypoints_cells"),
+                planned_length_cells=float(rec["planned_length_cells"]),
+                rmse_m=float(rec["rmse_m"]),
+                t=t,
+                reference=ref,
+                flown=flown,
+                record=rec,
+            )
+        )
+    return out
+
+
+def read_references(path: Path) -> dict[str, Reference]:
+    """Parse ``references.json`` (A* and any-angle)."""
+    data = _read_json(path, "planner references")
+    out = {}
+    for name in ("astar", "anyangle"):
+        rec = data.get(name) if isinstance(data, dict) else None
+        if not isinstance(rec, dict) or any(k not in rec for k in ("steps", "length", "waypoints")):
+            raise RunFolderError(f"{path} must hold {name!r}: {{steps, length, waypoints}}")
+        out[name] = Reference(
+            steps=int(rec["steps"]),
+            length=float(rec["length"]),
+            waypoints=_cells(rec["waypoints"], f"{path} {name}.waypoints"),
+        )
+    return out
+
+
+def load_run(run_dir: str | Path) -> RunData:
+    """Read and check every file of a finished compare run."""
+    root = Path(run_dir)
+    if not root.is_dir():
+        raise RunFolderError(f"run folder {root} does not exist or is not a folder")
+    manifest = _read_json(root / "manifest.json", "run manifest")
+    config_path = _need(root / "config.yaml", "resolved config")
+    config_text = config_path.read_text()
+    try:
+        config = yaml.safe_load(config_text) or {}
+    except yaml.YAMLError as exc:
+        raise RunFolderError(f"{config_path} is not valid YAML: {exc}") from exc
+    map_path = _need(root / "map.npz", "map saved by the compare run")
+    try:
+        grid = GridMap.load(map_path, name=(manifest.get("map") or {}).get("name"))
+    except MapError as exc:
+        raise RunFolderError(f"{map_path}: {exc}") from exc
+    references = read_references(root / "references.json")
+    train = _need(root / "train", "folder")
+    names = sorted(p.name for p in train.iterdir() if p.is_dir())
+    if not names:
+        raise RunFolderError(f"{train} holds no learner folder (train/<variant>/ expected)")
+    learners: dict[str, LearnerRun] = {}
+    for name in learner_order(names):
+        metrics = read_metrics(train / name / "metrics.csv", name)
+        evals = read_eval(train / name / "eval.json", grid)
+        flight_path = root / "flight" / f"{name}.json"
+        if flight_path.exists():
+            flights = read_flights(flight_path)
+        elif any(e.success for e in evals.values()):
+            _need(flight_path, f"flights of {name}'s successful greedy paths")
+            flights = []
+        else:
+            flights = []
+        learners[name] = LearnerRun(name=name, metrics=metrics, evals=evals, flights=flights)
+    return RunData(
+        root=root,
+        grid=grid,
+        manifest=manifest,
+        config=config,
+        config_text=config_text,
+        references=references,
+        learners=learners,
+    )

@@ -1,0 +1,138 @@
+"""One self-contained HTML viewer (plotly, the library inlined, so it opens offline).
+
+Obstacles are a single Mesh3d of exposed voxel faces; each learner's grid paths and flown
+trajectories share a legend group, so one click on the legend shows or hides that learner.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import plotly.graph_objects as go
+
+from uavnav.report.files import atomic_path
+from uavnav.report.rundata import RunData
+from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, REFERENCES, learner_color
+from uavnav.report.voxels import face_mesh
+
+
+def trace_names(run: RunData) -> list[str]:
+    """Names of the learner traces the viewer holds (what its legend shows)."""
+    names = []
+    for name, learner in run.learners.items():
+        names += [f"{name} grid path (seed {s})" for s in sorted(learner.evals)]
+        names += [
+            f"{name} flown (seed {f.seed})" for f in sorted(learner.flights, key=lambda f: f.seed)
+        ]
+    return names
+
+
+def build_viewer(run: RunData) -> go.Figure:
+    """The 3D scene: obstacles, start/goal, references, and every learner's paths and flights."""
+    grid = run.grid
+    fig = go.Figure()
+    vertices, triangles = face_mesh(grid)
+    if len(vertices):
+        fig.add_trace(
+            go.Mesh3d(
+                x=vertices[:, 0],
+                y=vertices[:, 1],
+                z=vertices[:, 2],
+                i=triangles[:, 0],
+                j=triangles[:, 1],
+                k=triangles[:, 2],
+                color=OBSTACLE_COLOR,
+                opacity=0.35,
+                flatshading=True,
+                name="obstacles",
+                showlegend=True,
+                hoverinfo="skip",
+            )
+        )
+    for label, cell, color, symbol in (
+        ("start", grid.start, "white", "circle"),
+        ("goal", grid.goal, GOAL_COLOR, "diamond"),
+    ):
+        p = grid.to_metric(np.array(cell))
+        fig.add_trace(
+            go.Scatter3d(
+                x=[p[0]],
+                y=[p[1]],
+                z=[p[2]],
+                mode="markers",
+                name=label,
+                marker=dict(size=8, color=color, symbol=symbol, line=dict(color="black", width=2)),
+            )
+        )
+    for name, ref in run.references.items():
+        style = REFERENCES[name]
+        p = grid.to_metric(ref.waypoints)
+        fig.add_trace(
+            go.Scatter3d(
+                x=p[:, 0],
+                y=p[:, 1],
+                z=p[:, 2],
+                mode="lines+markers",
+                name=f"{style['label']} ({ref.length:.2f} cells)",
+                line=dict(color=style["color"], width=4, dash="dash"),
+                marker=dict(size=3, color=style["color"]),
+            )
+        )
+    for name, learner in run.learners.items():
+        color = learner_color(name)
+        for seed in sorted(learner.evals):
+            ev = learner.evals[seed]
+            p = grid.to_metric(ev.path)
+            fig.add_trace(
+                go.Scatter3d(
+                    x=p[:, 0],
+                    y=p[:, 1],
+                    z=p[:, 2],
+                    mode="lines+markers",
+                    name=f"{name} grid path (seed {seed})",
+                    legendgroup=name,
+                    legendgrouptitle_text=name,
+                    line=dict(color=color, width=3, dash="dot"),
+                    marker=dict(size=2, color=color),
+                    hovertext=f"{name} seed {seed}: {ev.outcome}, {ev.steps} steps",
+                )
+            )
+        for f in sorted(learner.flights, key=lambda f: f.seed):
+            fig.add_trace(
+                go.Scatter3d(
+                    x=f.flown[:, 0],
+                    y=f.flown[:, 1],
+                    z=f.flown[:, 2],
+                    mode="lines",
+                    name=f"{name} flown (seed {f.seed})",
+                    legendgroup=name,
+                    legendgrouptitle_text=name,
+                    line=dict(color=color, width=6),
+                    hovertext=f"{name} seed {f.seed}: RMSE {100 * f.rmse_m:.1f} cm",
+                )
+            )
+    lo = np.asarray(grid.origin)
+    hi = lo + np.asarray(grid.shape) * np.asarray(grid.cell_size)
+    span = hi - lo
+    fig.update_layout(
+        title=f"uavnav: learners on map '{grid.name}' (click a legend entry to toggle a learner)",
+        scene=dict(
+            xaxis=dict(title="x (m)", range=[lo[0], hi[0]]),
+            yaxis=dict(title="y (m)", range=[lo[1], hi[1]]),
+            zaxis=dict(title="z (m)", range=[lo[2], hi[2]]),
+            aspectmode="manual",
+            aspectratio=dict(x=1.0, y=span[1] / span[0], z=span[2] / span[0]),
+        ),
+        legend=dict(groupclick="togglegroup", itemsizing="constant"),
+        margin=dict(l=0, r=0, t=40, b=0),
+    )
+    return fig
+
+
+def write_viewer(run: RunData, path: Path) -> Path:
+    """Write the viewer as one HTML file with plotly.js inlined (works without network)."""
+    fig = build_viewer(run)
+    with atomic_path(path) as tmp:
+        fig.write_html(tmp, include_plotlyjs=True, full_html=True, div_id="uavnav-viewer")
+    return Path(path)
