@@ -1,0 +1,165 @@
+"""The main job: every learner on one map over the same seeds, flown and reported.
+
+``compare`` trains each learner (same map, network, initialisation, ε schedule and seeds),
+evaluates every seed's greedy policy, prunes, smooths and flies each successful path, computes
+the A* and any-angle references, and builds the figures and report (``uavnav.report``). It
+resumes: a learner whose ``eval.json`` exists is kept, a half-trained one continues from its
+checkpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uavnav.config import to_dict
+from uavnav.errors import ConfigError
+from uavnav.flight.mission import FlightConfig
+from uavnav.io import write_json
+from uavnav.learn.config import (
+    ABLATIONS,
+    PAPER_VARIANTS,
+    VARIANTS,
+    LearnerConfig,
+    TrainConfig,
+    variant_learner,
+)
+from uavnav.maps.grid import GridMap
+from uavnav.mdp.core import MDPConfig
+from uavnav.mdp.observations import ObservationConfig
+from uavnav.runs import open_run_folder
+
+#: Fewest episodes a comparison accepts: the rolling success rate needs a window to mean much.
+MIN_EPISODES = 10
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """What ``uavnav compare`` runs. Defaults are sized so the README demo takes minutes."""
+
+    variants: tuple[str, ...] = PAPER_VARIANTS
+    """Learners to compare (the paper's four by default)."""
+    ablations: bool = False
+    """Also run the proposed learner without PER, without L2 and without the tie-break."""
+    episodes: int = 1500
+    """Training episodes per seed (the paper's proposed learner is judged at 1500)."""
+    seeds: tuple[int, ...] = (0, 1, 2)
+    """Seeds shared by every learner."""
+    checkpoint_every: int = 250
+    """Episodes between training checkpoints."""
+    mdp: MDPConfig = field(default_factory=MDPConfig)
+    """Rewards and rules of the grid world."""
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    """State encoding seen by the network."""
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    """Values shared by all learners; each variant's switches are applied on top."""
+    flight: FlightConfig = field(default_factory=FlightConfig)
+    """Trajectory generation and simulated flight of the greedy paths."""
+
+    def __post_init__(self) -> None:
+        unknown = [v for v in self.variants if v not in VARIANTS]
+        if unknown:
+            raise ConfigError(f"unknown variant(s) {unknown}; available: {sorted(VARIANTS)}")
+        if not self.variants:
+            raise ConfigError("variants must name at least one learner")
+        if not self.seeds:
+            raise ConfigError("seeds must list at least one seed (--seeds K with K ≥ 1)")
+        if self.episodes < MIN_EPISODES:
+            raise ConfigError(
+                f"episodes must be ≥ {MIN_EPISODES} to evaluate a learner, got {self.episodes}"
+            )
+
+    def learners(self) -> tuple[str, ...]:
+        """Variants in run order, ablations appended when asked for."""
+        extra = tuple(a for a in ABLATIONS if a not in self.variants) if self.ablations else ()
+        return (*self.variants, *extra)
+
+    def train_config(self, variant: str) -> TrainConfig:
+        """The training config of one learner of this comparison."""
+        return TrainConfig(
+            variant=variant,
+            episodes=self.episodes,
+            seeds=self.seeds,
+            checkpoint_every=self.checkpoint_every,
+            mdp=self.mdp,
+            observation=self.observation,
+            learner=variant_learner(variant, self.learner),
+        )
+
+
+def references(grid: GridMap) -> dict[str, dict[str, object]]:
+    """A* (optimal steps) and any-angle (shortest length) references, lengths after pruning."""
+    from uavnav.plan.anyangle import anyangle
+    from uavnav.plan.astar import astar
+
+    out = {}
+    for name, result in (("astar", astar(grid)), ("anyangle", anyangle(grid))):
+        record = result.to_json()
+        record["grid_length"] = record["length"]
+        record["length"] = round(result.pruned_length, 6)
+        out[name] = record
+    return out
+
+
+def fly_learner(grid: GridMap, evaluation: dict, flight: FlightConfig) -> list[dict]:
+    """flight.json records of every seed whose greedy rollout reached the goal."""
+    from uavnav.flight.mission import fly_path
+
+    records = []
+    for entry in evaluation["seeds"]:
+        if entry["success"]:
+            records.append(
+                fly_path(
+                    grid, entry["path"], flight, label=evaluation["variant"], seed=entry["seed"]
+                )
+            )
+    return records
+
+
+def compare(
+    grid: GridMap,
+    config: CompareConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    progress: bool = True,
+    report: bool = True,
+) -> Path:
+    """Run the whole comparison into ``out``; returns the run folder."""
+    import json
+
+    from uavnav.learn.experiment import train_run
+
+    grid.require_reachable()
+    out = Path(out)
+    resumed = open_run_folder(
+        out,
+        to_dict(config),
+        kind="compare",
+        force=force,
+        resume=resume,
+        extra={
+            "map": grid.describe(),
+            "seeds": list(config.seeds),
+            "variants": list(config.learners()),
+        },
+    )
+    if not resumed:
+        grid.save(out / "map.npz")
+    write_json(out / "references.json", references(grid))
+    for variant in config.learners():
+        folder = out / "train" / variant
+        if (folder / "eval.json").is_file():
+            evaluation = json.loads((folder / "eval.json").read_text())
+        else:
+            again = (folder / "manifest.json").is_file()
+            evaluation = train_run(
+                grid, config.train_config(variant), folder, resume=again, progress=progress
+            ).evaluation
+        write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
+    if report:
+        from uavnav.report.report import build_report
+
+        build_report(out)
+    return out

@@ -1,0 +1,137 @@
+"""End to end: `uavnav compare` on a tiny map writes every promised file, and the report's
+numbers are the ones recomputed here from metrics.csv and eval.json."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from uavnav.cli import app
+from uavnav.maps.grid import GridMap
+
+VARIANTS = ("dqn", "dqn-er", "dqn-rs", "proposed")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from typer.testing import CliRunner
+
+    root = tmp_path_factory.mktemp("compare")
+    occ = np.zeros((5, 5, 3), dtype=bool)
+    occ[2, 1:4, 0:2] = True
+    GridMap(occ, start=(0, 2, 0), goal=(4, 2, 0)).save(root / "tiny.npz")
+    out = root / "run"
+    result = CliRunner().invoke(
+        app,
+        [
+            "compare",
+            str(root / "tiny.npz"),
+            "--seeds",
+            "2",
+            "--episodes",
+            "60",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--set",
+            "learner.buffer_size=1024",
+            "--set",
+            "learner.learning_starts=64",
+            "--set",
+            "mdp.max_steps=40",
+            "--set",
+            "learner.epsilon_decay=0.05",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_every_file_exists(run_dir: Path) -> None:
+    for name in (
+        "config.yaml",
+        "manifest.json",
+        "map.npz",
+        "references.json",
+        "report.md",
+        "report.html",
+        "summary.json",
+        "viewer.html",
+        "animation.gif",
+    ):
+        assert (run_dir / name).is_file(), name
+    for v in VARIANTS:
+        for name in ("metrics.csv", "eval.json", "config.yaml", "manifest.json"):
+            assert (run_dir / "train" / v / name).is_file(), (v, name)
+        assert (run_dir / "train" / v / "checkpoints" / "state.npz").is_file()
+        assert any((run_dir / "train" / v / "tb").rglob("events.*"))
+        assert (run_dir / "flight" / f"{v}.json").is_file()
+        assert (run_dir / "figures" / f"curves_{v}.png").is_file()
+        assert (run_dir / "figures" / f"views_{v}.png").is_file()
+
+
+def test_pngs_are_real_images(run_dir: Path) -> None:
+    pngs = sorted((run_dir / "figures").glob("*.png"))
+    assert len(pngs) >= 2 * len(VARIANTS) + 3
+    for png in pngs:
+        with Image.open(png) as im:
+            assert im.format == "PNG"
+            assert im.width >= 400 and im.height >= 300, png
+            pixels = np.asarray(im.convert("L"), dtype=float)
+            assert pixels.std() > 5.0, f"{png} looks blank"
+
+
+def _metrics(path: Path) -> dict[int, dict[str, np.ndarray]]:
+    rows = list(csv.DictReader(path.open()))
+    seeds: dict[int, dict[str, list[float]]] = {}
+    for row in rows:
+        d = seeds.setdefault(int(row["seed"]), {"success": [], "reward": []})
+        d["success"].append(float(row["success"]))
+        d["reward"].append(float(row["reward"]))
+    return {s: {k: np.array(v) for k, v in d.items()} for s, d in seeds.items()}
+
+
+def test_report_numbers_match_the_raw_files(run_dir: Path) -> None:
+    summary = json.loads((run_dir / "summary.json").read_text())
+    refs = json.loads((run_dir / "references.json").read_text())
+    for v in VARIANTS:
+        entry = summary["learners"][v]
+        window = min(100, 60)
+        metrics = _metrics(run_dir / "train" / v / "metrics.csv")
+        evaluation = json.loads((run_dir / "train" / v / "eval.json").read_text())
+        expected_rate = [metrics[s]["success"][-window:].mean() for s in sorted(metrics)]
+        np.testing.assert_allclose(entry["final_success_rate"]["values"], expected_rate)
+        expected_return = [metrics[s]["reward"][-window:].mean() for s in sorted(metrics)]
+        np.testing.assert_allclose(entry["final_return"]["values"], expected_return, rtol=1e-6)
+        greedy = [float(e["success"]) for e in evaluation["seeds"]]
+        np.testing.assert_allclose(entry["greedy_success"]["values"], greedy)
+        assert entry["astar_steps"] == refs["astar"]["steps"] == evaluation["astar_steps"]
+        flights = json.loads((run_dir / "flight" / f"{v}.json").read_text())
+        assert len(flights) == sum(e["success"] for e in evaluation["seeds"])
+        for f in flights:
+            assert f["label"] == v and np.isfinite(f["rmse_m"])
+    report = (run_dir / "report.md").read_text()
+    for v in VARIANTS:
+        assert f"**{v}**" in report
+
+
+def test_report_rebuilds_without_training(run_dir: Path) -> None:
+    from typer.testing import CliRunner
+
+    (run_dir / "report.md").unlink()
+    result = CliRunner().invoke(app, ["report", str(run_dir)])
+    assert result.exit_code == 0, result.output
+    assert (run_dir / "report.md").is_file()
+
+
+def test_refuses_an_occupied_folder(run_dir: Path) -> None:
+    from typer.testing import CliRunner
+
+    result = CliRunner().invoke(app, ["compare", "paper", "--out", str(run_dir)])
+    assert result.exit_code != 0
+    assert "already holds files" in str(result.exception) + result.output
