@@ -1,0 +1,183 @@
+"""Geometric tracking control on SE(3) with flatness feed-forward, and the motor mixer.
+
+Lee, Leok & McClamroch, "Geometric tracking control of a quadrotor UAV on SE(3)" (CDC 2010):
+
+    a_cmd = sat(−k_x e_x − k_v e_v) + a_ref + g z_w,  f = m a_cmd · R z_b
+    R_d   = rotation with z along a_cmd and heading ψ_ref
+    e_R   = ½ vee(R_dᵀ R − Rᵀ R_d),                   e_Ω = Ω − Rᵀ R_d Ω_d
+    M     = J(−k_R e_R − k_Ω e_Ω) + Ω × JΩ − J(Ω̂ Rᵀ R_d Ω_d − Rᵀ R_d Ω̇_d) − τ_gyro
+
+where the desired body rates Ω_d and angular accelerations Ω̇_d are the flatness feed-forward of
+the reference's jerk and snap (:mod:`uavnav.flight.flatness`), and τ_gyro, the rotors'
+gyroscopic torque computed from the measured rotor speeds, is cancelled. Gains are normalised by
+mass and inertia (units 1/s² and 1/s), so one set suits airframes of different size. The mixer
+inverts the allocation matrix of :mod:`uavnav.flight.quadrotor` and saturates each rotor. The
+feedback acceleration is capped in norm (sat), which keeps large errors from saturating rotors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavnav.errors import ConfigError
+from uavnav.flight.flatness import flat_to_state, rotation_from_thrust_and_yaw
+from uavnav.flight.quadrotor import (
+    OS4,
+    Airframe,
+    QuadState,
+    gyroscopic_torque,
+    rotation_matrix,
+)
+from uavnav.trajectory.flat import FlatOutput
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Gains of the SE(3) controller, per unit mass (position) and per unit inertia (attitude).
+
+    Defaults are ours (assumed), chosen with the tracking bench on the Hummingbird and checked on
+    the OS4: position loop ω_n = 6 rad/s, attitude loop ω_n = 30 rad/s, both critically damped
+    (k_v = 2ω_n, k_x = ω_n²); stiffer attitude gains go unstable from a start at rest once the
+    rotors saturate.
+    """
+
+    position: Vec3 = (36.0, 36.0, 36.0)
+    """k_x (1/s²): acceleration commanded per metre of position error, per axis."""
+    velocity: Vec3 = (12.0, 12.0, 12.0)
+    """k_v (1/s): acceleration commanded per m/s of velocity error, per axis."""
+    attitude: Vec3 = (900.0, 900.0, 150.0)
+    """k_R (1/s²): angular acceleration per unit of attitude error (roll, pitch, yaw)."""
+    rate: Vec3 = (60.0, 60.0, 25.0)
+    """k_Ω (1/s): angular acceleration per rad/s of body-rate error (roll, pitch, yaw)."""
+    max_feedback_acceleration: float = 15.0
+    """Cap on |k_x e_x + k_v e_v| (m/s², about 1.5 g): far from the reference (a start at rest, a
+    gust) the feedback asks for a bounded tilt instead of saturating the rotors; assumed."""
+    feedforward: bool = True
+    """Feed the reference's body rates and angular accelerations forward (flatness)."""
+    cancel_gyroscopic: bool = True
+    """Cancel the rotors' gyroscopic torque computed from the measured rotor speeds."""
+
+    def __post_init__(self) -> None:
+        for name in ("position", "velocity", "attitude", "rate"):
+            value = getattr(self, name)
+            if isinstance(value, jax.Array) or any(isinstance(v, jax.Array) for v in value):
+                return  # rebuilt from traced leaves inside jit: already validated outside
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                raise ConfigError(f"gains.{name} must be 3 positive numbers, got {value!r}")
+            object.__setattr__(self, name, tuple(float(v) for v in arr))
+        cap = self.max_feedback_acceleration
+        if isinstance(cap, (int, float)) and not (np.isfinite(cap) and cap > 0):
+            raise ConfigError(
+                f"gains.max_feedback_acceleration must be a positive number (m/s²), got {cap!r}"
+            )
+
+
+jax.tree_util.register_dataclass(
+    ControllerGains,
+    data_fields=["position", "velocity", "attitude", "rate", "max_feedback_acceleration"],
+    meta_fields=["feedforward", "cancel_gyroscopic"],
+)
+
+
+class ControlCommand(NamedTuple):
+    """What the controller asks of the vehicle at one instant."""
+
+    rotor_speeds: jnp.ndarray
+    """(4,) commanded rotor speeds Ω1..Ω4 after saturation (rad/s)."""
+    thrust: jnp.ndarray
+    """() total thrust wanted before saturation (N)."""
+    moment: jnp.ndarray
+    """(3,) body torque wanted before saturation (N·m)."""
+
+
+def mix(thrust: jnp.ndarray, moment: jnp.ndarray, airframe: Airframe) -> jnp.ndarray:
+    """Rotor speeds (rad/s) that produce ``thrust`` (N) and body ``moment`` (N·m): the closed-form
+    inverse of :func:`~uavnav.flight.quadrotor.allocation_matrix`, each Ω² clipped to the
+    rotor limits before the square root."""
+    b, d, arm = airframe.thrust_factor, airframe.drag_factor, airframe.arm_length
+    f = thrust / (4.0 * b)
+    mx = moment[..., 0] / (2.0 * arm * b)
+    my = moment[..., 1] / (2.0 * arm * b)
+    mz = moment[..., 2] / (4.0 * d)
+    squared = jnp.stack([f - my - mz, f - mx + mz, f + my - mz, f + mx + mz], axis=-1)
+    squared = jnp.clip(squared, airframe.rotor_speed_min**2, airframe.rotor_speed_max**2)
+    return jnp.sqrt(squared)
+
+
+def _vee(m: jnp.ndarray) -> jnp.ndarray:
+    return jnp.stack([m[2, 1], m[0, 2], m[1, 0]])
+
+
+def _hat(v: jnp.ndarray) -> jnp.ndarray:
+    zero = jnp.zeros_like(v[0])
+    return jnp.stack(
+        [
+            jnp.stack([zero, -v[2], v[1]]),
+            jnp.stack([v[2], zero, -v[0]]),
+            jnp.stack([-v[1], v[0], zero]),
+        ]
+    )
+
+
+def se3_command(
+    state: QuadState, flat: FlatOutput, airframe: Airframe, gains: ControllerGains
+) -> ControlCommand:
+    """One control update for a single state (unbatched) tracking one flat output."""
+    g = airframe.gravity
+    rot = rotation_matrix(state.attitude)
+    kx, kv = jnp.asarray(gains.position), jnp.asarray(gains.velocity)
+    e_x = state.position - flat.position
+    e_v = state.velocity - flat.velocity
+    feedback = -kx * e_x - kv * e_v
+    norm = jnp.linalg.norm(feedback)
+    cap = gains.max_feedback_acceleration
+    feedback = feedback * jnp.minimum(1.0, cap / jnp.maximum(norm, 1e-12))
+    a_cmd = feedback + flat.acceleration
+    a_cmd = a_cmd.at[2].add(g)
+    thrust = airframe.mass * jnp.dot(a_cmd, rot[:, 2])
+    rot_d = rotation_from_thrust_and_yaw(a_cmd, flat.yaw)
+
+    inertia = jnp.stack([airframe.inertia_x, airframe.inertia_y, airframe.inertia_z])
+    w = state.body_rates
+    rel = rot.T @ rot_d
+    e_r = 0.5 * _vee(rot_d.T @ rot - rel)
+    if gains.feedforward:
+        ff = flat_to_state(flat, airframe)
+        w_d = rel @ ff.body_rates
+        alpha_ff = _hat(w) @ w_d - rel @ ff.angular_acceleration
+    else:
+        w_d = jnp.zeros(3)
+        alpha_ff = jnp.zeros(3)
+    e_w = w - w_d
+    k_r, k_w = jnp.asarray(gains.attitude), jnp.asarray(gains.rate)
+    moment = inertia * (-k_r * e_r - k_w * e_w - alpha_ff) + jnp.cross(w, inertia * w)
+    if gains.cancel_gyroscopic:
+        moment = moment - gyroscopic_torque(w, state.rotor_speeds, airframe)
+    return ControlCommand(mix(thrust, moment, airframe), thrust, moment)
+
+
+class SE3Controller:
+    """RotorPy's *controller* role over the pure :func:`se3_command`:
+    ``update(t, state, flat) -> ControlCommand``."""
+
+    def __init__(self, airframe: Airframe = OS4, gains: ControllerGains | None = None) -> None:
+        self.airframe = airframe
+        self.gains = gains or ControllerGains()
+        self._update = jax.jit(se3_command)
+
+    def update(self, t: float, state: QuadState, flat: FlatOutput) -> ControlCommand:
+        """Command for ``state`` at time ``t`` (s) tracking ``flat`` (the reference at ``t``)."""
+        del t  # the law is time-invariant; the reference carries the time
+        with jax.enable_x64(True):
+            flat = FlatOutput(*(jnp.asarray(x, dtype=jnp.float64) for x in flat))
+            state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in state))
+            command = self._update(state, flat, self.airframe, self.gains)
+            return ControlCommand(*(np.asarray(x) for x in command))

@@ -1,0 +1,126 @@
+"""Figures of flights over a map (PNG, matplotlib): 3D path, top view, per-axis tracking.
+
+They read only ``flight.json`` records and the map, so a run folder can be redrawn later.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from uavnav.maps.grid import GridMap
+
+#: Above this many obstacle cells the 3D view draws cell centres instead of voxels (speed).
+MAX_VOXELS = 4000
+
+
+def _name(record: dict[str, Any]) -> str:
+    return record["label"] if record.get("seed") is None else f"{record['label']} #{record['seed']}"
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def path_3d(grid: GridMap, records: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Obstacles, waypoints, reference and flown paths in 3D."""
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    occ = grid.occupancy
+    if occ.sum() <= MAX_VOXELS:
+        edges = [grid.origin[i] + np.arange(occ.shape[i] + 1) * grid.cell_size[i] for i in range(3)]
+        x, y, z = np.meshgrid(*edges, indexing="ij")
+        ax.voxels(x, y, z, occ, facecolors=(0.5, 0.5, 0.5, 0.25), edgecolor=(0.3, 0.3, 0.3, 0.2))
+    else:
+        centres = grid.to_metric(np.argwhere(occ))
+        ax.scatter(*centres.T, s=2, c="0.5", alpha=0.2)
+    for record in records:
+        ref, flown = np.asarray(record["reference"]), np.asarray(record["flown"])
+        (line,) = ax.plot(*flown.T, lw=1.8, label=f"{_name(record)} flown")
+        ax.plot(*ref.T, "--", lw=1.0, color=line.get_color(), alpha=0.7)
+        ax.scatter(*np.asarray(record["waypoints_m"]).T, color=line.get_color(), s=12)
+    for cell, marker in ((grid.start, "o"), (grid.goal, "*")):
+        ax.scatter(*grid.to_metric(np.array(cell)), marker=marker, s=80, c="k")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(f"{grid.name}: flown (solid) and reference (dashed)")
+    ax.legend(loc="upper left", fontsize=7)
+    return _save(fig, path)
+
+
+def top_view(grid: GridMap, records: Sequence[dict[str, Any]], path: Path) -> Path:
+    """Obstacle footprint (any altitude) with the paths seen from above."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    footprint = grid.occupancy.any(axis=2)
+    x0, y0 = grid.origin[0], grid.origin[1]
+    x1 = x0 + footprint.shape[0] * grid.cell_size[0]
+    y1 = y0 + footprint.shape[1] * grid.cell_size[1]
+    ax.imshow(
+        footprint.T,
+        origin="lower",
+        extent=(x0, x1, y0, y1),
+        cmap="Greys",
+        alpha=0.5,
+        vmin=0,
+        vmax=1.5,
+    )
+    for record in records:
+        ref, flown = np.asarray(record["reference"]), np.asarray(record["flown"])
+        (line,) = ax.plot(flown[:, 0], flown[:, 1], lw=1.8, label=_name(record))
+        ax.plot(ref[:, 0], ref[:, 1], "--", lw=1.0, color=line.get_color(), alpha=0.7)
+        wp = np.asarray(record["waypoints_m"])
+        ax.plot(wp[:, 0], wp[:, 1], "o", ms=3, color=line.get_color())
+    for cell, marker in ((grid.start, "o"), (grid.goal, "*")):
+        p = grid.to_metric(np.array(cell))
+        ax.plot(p[0], p[1], marker, ms=10, color="k")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+    ax.set_title("top view (grey: obstacle at any altitude)")
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def axes_tracking(records: Sequence[dict[str, Any]], path: Path) -> Path:
+    """x, y, z against time: reference (dashed) and flown (solid), plus the tracking error."""
+    fig, axs = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for record in records:
+        t = np.asarray(record["t"])
+        ref, flown = np.asarray(record["reference"]), np.asarray(record["flown"])
+        color = None
+        for i, label in enumerate("xyz"):
+            (line,) = axs[i].plot(t, flown[:, i], lw=1.5, color=color, label=_name(record))
+            color = line.get_color()
+            axs[i].plot(t, ref[:, i], "--", lw=1.0, color=color)
+            axs[i].set_ylabel(f"{label} (m)")
+        axs[3].plot(t, 100 * np.linalg.norm(flown - ref, axis=1), color=color)
+    axs[3].set_ylabel("error (cm)")
+    axs[3].set_xlabel("t (s)")
+    axs[0].legend(fontsize=7)
+    axs[0].set_title("reference (dashed) vs flown (solid)")
+    return _save(fig, path)
+
+
+def flight_figures(
+    grid: GridMap, records: Sequence[dict[str, Any]], folder: str | Path
+) -> list[Path]:
+    """Write ``path3d.png``, ``top_view.png`` and ``axes.png`` into ``folder``."""
+    folder = Path(folder)
+    return [
+        path_3d(grid, records, folder / "path3d.png"),
+        top_view(grid, records, folder / "top_view.png"),
+        axes_tracking(records, folder / "axes.png"),
+    ]

@@ -1,0 +1,191 @@
+"""Closed-loop flight: the SE(3) controller and the quadrotor model stepped together in one
+``lax.scan``, and the metrics of a flight.
+
+The reference is evaluated once, vectorised, at every control instant; the scan then runs the
+controller (zero-order hold of its rotor-speed command over a control period) and the RK4 model
+(``substeps`` integration steps per control period) in float64. The scan runs over fixed-size
+chunks of control steps, carrying the state from chunk to chunk, so flights of any length reuse
+one compiled loop.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from uavnav.errors import ConfigError, TrajectoryError
+from uavnav.flight.controller import ControllerGains, mix, se3_command
+from uavnav.flight.flatness import flat_to_state
+from uavnav.flight.quadrotor import OS4, Airframe, QuadState, quaternion_from_matrix, step
+from uavnav.trajectory.flat import FlatOutput, Reference
+
+#: Longest flight accepted, in control steps (10 hours at 100 Hz).
+MAX_STEPS = 3_600_000
+
+
+class FlightResult(NamedTuple):
+    """A simulated flight, sampled at every control instant t_k = k·dt."""
+
+    times: np.ndarray
+    """(N+1,) s."""
+    reference: np.ndarray
+    """(N+1, 3) reference position at each time (m)."""
+    states: QuadState
+    """Flown states, each field with a leading (N+1,) time axis (state k is at times[k])."""
+    commands: np.ndarray
+    """(N, 4) rotor speeds commanded over [t_k, t_k+1) (rad/s)."""
+    airframe: Airframe
+    """The airframe that flew."""
+
+
+def _flat_at(reference: Reference, times: np.ndarray) -> FlatOutput:
+    flat = reference.flat(times)
+    out = FlatOutput(*(np.asarray(x, dtype=float) for x in flat))
+    n = times.shape[0]
+    for name, value in zip(FlatOutput._fields, out, strict=True):
+        expected = (n, 3) if value.ndim == 2 else (n,)
+        if value.shape != expected:
+            raise TrajectoryError(
+                f"reference.flat(t) returned {name} of shape {value.shape} for {n} times; "
+                f"expected {expected}"
+            )
+        if not np.all(np.isfinite(value)):
+            raise TrajectoryError(f"reference.flat(t) returned non-finite {name}")
+    return out
+
+
+def reference_state(reference: Reference, airframe: Airframe, t: float = 0.0) -> QuadState:
+    """The state exactly on the reference at time ``t``: position, velocity, the flatness
+    attitude and body rates, and the rotor speeds that produce its thrust and torque."""
+    with jax.enable_x64(True):
+        flat = _flat_at(reference, np.array([t]))
+        flat = FlatOutput(*(jnp.asarray(x[0]) for x in flat))
+        fs = flat_to_state(flat, airframe)
+        inertia = jnp.asarray(airframe.inertia)
+        w = fs.body_rates
+        moment = inertia * fs.angular_acceleration + jnp.cross(w, inertia * w)
+        state = QuadState(
+            position=flat.position,
+            velocity=flat.velocity,
+            attitude=quaternion_from_matrix(fs.rotation),
+            body_rates=w,
+            rotor_speeds=mix(fs.thrust, moment, airframe),
+        )
+        return QuadState(*(np.asarray(x) for x in state))
+
+
+@partial(jax.jit, static_argnames=("substeps",))
+def _fly(
+    initial: QuadState,
+    flats: FlatOutput,
+    airframe: Airframe,
+    gains: ControllerGains,
+    dt: jnp.ndarray,
+    substeps: int,
+) -> tuple[QuadState, jnp.ndarray]:
+    h = dt / substeps
+
+    def control_period(state: QuadState, flat: FlatOutput) -> tuple[QuadState, tuple]:
+        command = se3_command(state, flat, airframe, gains).rotor_speeds
+        state = jax.lax.fori_loop(0, substeps, lambda _, s: step(s, command, h, airframe), state)
+        return state, (state, command)
+
+    _, (states, commands) = jax.lax.scan(control_period, initial, flats)
+    return states, commands
+
+
+#: Control steps per compiled scan; a flight runs ceil(N / CHUNK) of them.
+CHUNK = 512
+
+
+def simulate(
+    reference: Reference,
+    airframe: Airframe = OS4,
+    gains: ControllerGains | None = None,
+    dt: float = 0.01,
+    *,
+    substeps: int = 1,
+    initial_state: QuadState | None = None,
+    hold: float = 0.0,
+) -> FlightResult:
+    """Fly ``reference`` from ``initial_state`` (default: exactly on the reference at t = 0) for
+    its duration plus ``hold`` seconds, the controller running every ``dt`` seconds."""
+    gains = gains or ControllerGains()
+    if not np.isfinite(dt) or dt <= 0:
+        raise ConfigError(f"dt must be a positive number of seconds, got {dt!r}")
+    if int(substeps) != substeps or substeps < 1:
+        raise ConfigError(f"substeps must be a positive integer, got {substeps!r}")
+    if not np.isfinite(hold) or hold < 0:
+        raise ConfigError(f"hold must be ≥ 0 seconds, got {hold!r}")
+    duration = float(reference.duration)
+    if not np.isfinite(duration) or duration <= 0:
+        raise TrajectoryError(f"reference.duration must be a positive number, got {duration!r}")
+    n = int(np.ceil((duration + hold) / dt - 1e-9))
+    if n > MAX_STEPS:
+        raise ConfigError(
+            f"the flight needs {n:,} control steps of dt = {dt} s, more than {MAX_STEPS:,}; "
+            "raise dt"
+        )
+    times = np.arange(n + 1) * dt
+    flat = _flat_at(reference, times)
+    pad = -n % CHUNK
+    controls = FlatOutput(
+        *(np.concatenate([x[:n], np.repeat(x[n - 1 : n], pad, axis=0)]) for x in flat)
+    )
+    if initial_state is None:
+        initial_state = reference_state(reference, airframe)
+    with jax.enable_x64(True):
+        state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in initial_state))
+        chunks_states, chunks_commands = [QuadState(*(x[None] for x in state))], []
+        for start in range(0, n + pad, CHUNK):
+            states, commands = _fly(
+                state,
+                FlatOutput(*(jnp.asarray(x[start : start + CHUNK]) for x in controls)),
+                airframe,
+                gains,
+                jnp.asarray(dt, dtype=jnp.float64),
+                int(substeps),
+            )
+            state = QuadState(*(x[-1] for x in states))
+            chunks_states.append(states)
+            chunks_commands.append(commands)
+        flown = QuadState(
+            *(
+                np.concatenate([np.asarray(c) for c in field])[: n + 1]
+                for field in zip(*chunks_states, strict=True)
+            )
+        )
+        commands = np.concatenate([np.asarray(c) for c in chunks_commands])[:n]
+    return FlightResult(times, flat.position, flown, commands, airframe)
+
+
+def tilt_deg(attitude: np.ndarray) -> np.ndarray:
+    """Angle between body z and world z (degrees) of scalar-last quaternions (..., 4)."""
+    x, y = attitude[..., 0], attitude[..., 1]
+    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+
+
+def flight_metrics(
+    result: FlightResult, cell_size: float | tuple[float, float, float] = 1.0
+) -> dict[str, float]:
+    """Tracking error, flown length (m and grid cells of ``cell_size`` m), duration, and peaks of
+    the thrust actually produced and of the tilt."""
+    pos = np.asarray(result.states.position)
+    error = np.linalg.norm(pos - result.reference, axis=-1)
+    steps = np.diff(pos, axis=0)
+    cells = np.broadcast_to(np.asarray(cell_size, dtype=float), (3,))
+    omega = np.asarray(result.states.rotor_speeds)
+    thrust = result.airframe.thrust_factor * np.sum(omega**2, axis=-1)
+    return {
+        "rmse_m": float(np.sqrt(np.mean(error**2))),
+        "max_error_m": float(np.max(error)),
+        "flown_length_m": float(np.sum(np.linalg.norm(steps, axis=-1))),
+        "flown_length_cells": float(np.sum(np.linalg.norm(steps / cells, axis=-1))),
+        "duration_s": float(result.times[-1]),
+        "peak_thrust_n": float(np.max(thrust)),
+        "peak_tilt_deg": float(np.max(tilt_deg(np.asarray(result.states.attitude)))),
+    }
