@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from uavnav.errors import ExportError
-from uavnav.export.atomic import write_text_atomic
+from uavnav.io import write_text
 from uavnav.trajectory.polynomial import PiecewisePolynomial
 
 #: Highest degree a Crazyswarm piece holds (8 coefficients per axis).
@@ -70,7 +70,7 @@ def write_crazyswarm_csv(
     rows = crazyswarm_rows(position, yaw)
     buffer = io.StringIO()
     np.savetxt(buffer, rows, delimiter=",", fmt="%.17g", header=HEADER, comments="")
-    return write_text_atomic(path, buffer.getvalue())
+    return write_text(path, buffer.getvalue())
 
 
 def read_crazyswarm_csv(

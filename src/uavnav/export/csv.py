@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from uavnav.errors import ExportError
-from uavnav.export.atomic import write_text_atomic
+from uavnav.io import write_text
 from uavnav.trajectory.flat import Reference
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw")
@@ -49,4 +49,4 @@ def write_trajectory_csv(
     table = trajectory_table(reference, rate_hz)
     buffer = io.StringIO()
     np.savetxt(buffer, table, delimiter=",", fmt="%.10g", header=",".join(COLUMNS), comments="")
-    return write_text_atomic(path, buffer.getvalue())
+    return write_text(path, buffer.getvalue())

@@ -24,7 +24,7 @@ import numpy as np
 import pymap3d
 
 from uavnav.errors import ExportError
-from uavnav.export.atomic import write_text_atomic
+from uavnav.io import write_text
 
 NAV_WAYPOINT = 16
 NAV_TAKEOFF = 22
@@ -151,7 +151,7 @@ def write_qgc_wpl(
     path: str | os.PathLike[str], points_m: np.ndarray, origin: GeoOrigin, takeoff: bool = True
 ) -> Path:
     """Write the WPL mission atomically; returns the path."""
-    return write_text_atomic(path, wpl_text(points_m, origin, takeoff))
+    return write_text(path, wpl_text(points_m, origin, takeoff))
 
 
 def write_qgc_plan(
@@ -164,4 +164,4 @@ def write_qgc_plan(
 ) -> Path:
     """Write the ``.plan`` JSON atomically; returns the path."""
     doc = plan_dict(points_m, origin, takeoff, cruise_speed, hover_speed)
-    return write_text_atomic(path, json.dumps(doc, indent=4) + "\n")
+    return write_text(path, json.dumps(doc, indent=4) + "\n")

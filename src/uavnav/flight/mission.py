@@ -293,12 +293,12 @@ def write_flight_folder(
     grid: GridMap, flights: list[Flight], folder: str | Path, config: FlightConfig
 ) -> Path:
     """``flight.json`` (atomically), the three figures and ``exports/`` of ``flights``."""
-    from uavnav.export.atomic import write_text_atomic
     from uavnav.flight.figures import flight_figures
+    from uavnav.io import write_text
 
     folder = Path(folder)
     records = [f.record for f in flights]
-    path = write_text_atomic(folder / "flight.json", json.dumps(records) + "\n")
+    path = write_text(folder / "flight.json", json.dumps(records) + "\n")
     flight_figures(grid, records, folder)
     for flight in flights:
         write_exports(flight, folder / "exports", config)

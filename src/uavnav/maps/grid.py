@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import numpy as np
 from scipy import ndimage
 
 from uavnav.errors import MapError, UnreachableGoalError
+from uavnav.io import atomic_path
 
 Cell = tuple[int, int, int]
 
@@ -201,22 +201,15 @@ class GridMap:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the public ``.npz`` format atomically (temporary file, then rename)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
-        os.close(fd)
-        try:
+        with atomic_path(path) as tmp, open(tmp, "wb") as handle:
             np.savez_compressed(
-                tmp,
+                handle,
                 occupancy=self.occupancy,
                 start=np.array(self.start, dtype=np.int64),
                 goal=np.array(self.goal, dtype=np.int64),
                 cell_size=np.array(self.cell_size),
                 origin=np.array(self.origin),
             )
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
         return path
 
     @classmethod

@@ -22,10 +22,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from uavnav.io import atomic_path
 from uavnav.maps import MOVES, GridMap
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
-from uavnav.report.files import atomic_path
 from uavnav.report.rundata import CURVES, LearnerRun, RunData
 from uavnav.report.style import (
     DPI,

@@ -10,10 +10,10 @@ import json
 from pathlib import Path
 from typing import Any
 
+from uavnav.io import write_text
 from uavnav.report.animation import write_animation
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import write_figures
-from uavnav.report.files import write_text
 from uavnav.report.markdown import to_html
 from uavnav.report.rundata import RunData, load_run
 from uavnav.report.summary import DEFINITIONS, summarize_run
