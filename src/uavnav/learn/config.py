@@ -30,16 +30,17 @@ class LearnerConfig:
     """λ of the explicit penalty λ·Σ‖W‖² on the weights (biases excluded) in the loss."""
     tiebreak: bool = False
     """The paper's tie-break for greedy actions, TD targets and hence PER priorities."""
-    tiebreak_delta: float = 1.0
-    """δ: actions with Q ≥ max Q − δ count as near-optimal (assumed; rewards are ±100 / −1)."""
+    tiebreak_delta: float = 20.0
+    """δ: actions with Q ≥ max Q − δ count as near-optimal (assumed: a fifth of the ±100
+    terminal rewards; on the paper preset δ = 1 and 5 left the agent looping, 20 converged)."""
     goal_emphasis: bool = False
     """High-reward emphasis: goal-reaching transitions get a priority bonus (PER only)."""
     goal_bonus: float = 10.0
     """Added to |δ| before the α power for goal-reaching transitions (assumed)."""
     gamma: float = 0.99
     """Discount factor (assumed)."""
-    learning_rate: float = 1e-3
-    """Adam step size (assumed)."""
+    learning_rate: float = 1e-4
+    """Adam step size (assumed; 1e-3 and 3e-4 made greedy policies collapse into 2-cycles)."""
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the ReLU MLP (assumed)."""
     batch_size: int = 64
@@ -50,7 +51,7 @@ class LearnerConfig:
     """Environment steps before the first update (assumed)."""
     train_every: int = 1
     """Environment steps per gradient update."""
-    target_update: int = 250
+    target_update: int = 1000
     """Updates between hard target-network copies (used when tau = 1) (assumed)."""
     tau: float = 1.0
     """1 = hard copy every target_update updates; < 1 = Polyak averaging every update."""

@@ -124,9 +124,15 @@ def insert(state: ReplayState, item: Transition, active: jax.Array | bool = True
 
 def sample_uniform(state: ReplayState, key: jax.Array, batch_size: int) -> Batch:
     """``batch_size`` slots drawn uniformly (with replacement) from the filled part."""
-    index = jax.random.randint(key, (batch_size,), 0, jnp.maximum(state.size, 1))
+    return sample_uniform_from(state, jax.random.uniform(key, (batch_size,)))
+
+
+def sample_uniform_from(state: ReplayState, u: jax.Array) -> Batch:
+    """Uniform draw driven by given uniforms ``u`` (B,) in [0, 1) (one slot per uniform)."""
+    size = jnp.maximum(state.size, 1)
+    index = jnp.minimum((u * size).astype(jnp.int32), size - 1)
     data = jax.tree.map(lambda buf: buf[index], state.data)
-    return Batch(data=data, index=index, weight=jnp.ones((batch_size,), jnp.float32))
+    return Batch(data=data, index=index, weight=jnp.ones(u.shape, jnp.float32))
 
 
 def probabilities(state: ReplayState) -> jax.Array:
@@ -138,10 +144,17 @@ def sample_prioritized(
     state: ReplayState, key: jax.Array, batch_size: int, beta: jax.Array | float
 ) -> Batch:
     """Stratified proportional sampling with importance weights normalised by the batch max."""
+    return sample_prioritized_from(state, jax.random.uniform(key, (batch_size,)), beta)
+
+
+def sample_prioritized_from(state: ReplayState, u: jax.Array, beta: jax.Array | float) -> Batch:
+    """Prioritized draw driven by given uniforms ``u`` (B,): draw j lands in the j-th of B equal
+    slices of the priority mass, at relative position ``u[j]`` inside it."""
+    batch_size = u.shape[0]
     n_blocks = state.block_sum.shape[0]
     block = state.priority.shape[0] // n_blocks
     total = jnp.sum(state.block_sum)
-    u = (jnp.arange(batch_size) + jax.random.uniform(key, (batch_size,))) / batch_size * total
+    u = (jnp.arange(batch_size) + u) / batch_size * total
     cum_blocks = jnp.cumsum(state.block_sum)
     last_block = jnp.maximum(state.size - 1, 0) // block
     blk = jnp.minimum(jnp.sum(cum_blocks[None, :] <= u[:, None], axis=1), last_block)

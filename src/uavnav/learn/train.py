@@ -178,7 +178,9 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         )
 
     def step(ts: TrainState, active: jax.Array) -> TrainState:
-        key, k_explore, k_random, k_sample, k_map = jax.random.split(ts.key, 5)
+        # One random draw per step: exploration, random action, next map, replay sampling.
+        key, k_step = jax.random.split(ts.key)
+        u = jax.random.uniform(k_step, (3 + batch_size,))
         m = ts.map_index
         envp = _env_params(bank, m)
         position = ts.env.position
@@ -186,10 +188,10 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         q = apply_mlp(ts.params, obs)
         clock = ts.episode if lcfg.epsilon_unit == "episode" else ts.total_steps
         eps = epsilon_at(clock, lcfg)
-        explore = jax.random.uniform(k_explore) < eps
+        explore = u[0] < eps
         action = jnp.where(
             explore,
-            jax.random.randint(k_random, (), 0, 6),
+            jnp.minimum((u[1] * 6).astype(jnp.int32), 5),
             greedy_action(q, bank, m, position, lcfg),
         ).astype(jnp.int32)
 
@@ -228,12 +230,12 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         else:
             replay = rb.insert(replay, item, active)
             if lcfg.replay == "uniform":
-                batch = rb.sample_uniform(replay, k_sample, batch_size)
+                batch = rb.sample_uniform_from(replay, u[3:])
             else:
                 beta = lcfg.per_beta + (1.0 - lcfg.per_beta) * jnp.minimum(
                     ts.episode.astype(jnp.float32) / episodes, 1.0
                 )
-                batch = rb.sample_prioritized(replay, k_sample, batch_size, beta)
+                batch = rb.sample_prioritized_from(replay, u[3:], beta)
             data, weight, index = batch.data, batch.weight, batch.index
         targets = td_targets(
             ts.target_params,
@@ -292,7 +294,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         metrics = jax.tree.map(
             lambda arr, v: arr.at[row].set(jnp.where(finish, v, arr[row])), ts.metrics, values
         )
-        next_map = jax.random.randint(k_map, (), 0, n_maps) if n_maps > 1 else m
+        next_map = jnp.minimum((u[2] * n_maps).astype(jnp.int32), n_maps - 1) if n_maps > 1 else m
         env = _where(done, core.reset(_env_params(bank, next_map)), res.state)
         return TrainState(
             params=params,
