@@ -1,0 +1,45 @@
+"""``uavnav plan``: the classical reference paths (A*, any-angle) of a map."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+
+import typer
+
+from uavnav.maps import load_map
+from uavnav.plan.anyangle import anyangle
+from uavnav.plan.astar import astar
+
+
+class Planner(str, Enum):
+    """The classical planners the command can run."""
+
+    astar = "astar"
+    anyangle = "anyangle"
+
+
+def plan(
+    map_spec: str = typer.Argument(..., metavar="MAP", help="Preset name or map file."),
+    planner: Planner = typer.Option(
+        Planner.astar, "--planner", help="astar: optimal 6-connected; anyangle: shortest segments."
+    ),
+    clearance: float = typer.Option(
+        0.0, "--clearance", help="Keep cells and segments this far from obstacles (cells)."
+    ),
+    as_json: bool = typer.Option(
+        False, "--json", help='Print {"steps", "length", "waypoints"} as JSON.'
+    ),
+) -> None:
+    """Plan a reference path from the map's start to its goal and print it."""
+    grid = load_map(map_spec)
+    run = astar if planner is Planner.astar else anyangle
+    result = run(grid, clearance=clearance)
+    if as_json:
+        typer.echo(json.dumps(result.to_json()))
+        return
+    typer.echo(f"{result.planner} on {grid.name} {grid.shape}: {grid.start} → {grid.goal}")
+    unit = "moves" if result.planner == "astar" else "segments"
+    typer.echo(f"  steps    {result.steps} {unit}")
+    typer.echo(f"  length   {result.length:.3f} cells (pruned {result.pruned_length:.3f})")
+    typer.echo(f"  {len(result.waypoints)} waypoints: {result.waypoints.tolist()}")
