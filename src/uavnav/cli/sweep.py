@@ -1,0 +1,40 @@
+"""``uavnav sweep``: learners × seeds × maps × hyperparameters, one results table."""
+
+from __future__ import annotations
+
+import json
+
+import typer
+
+
+def sweep(
+    config: str = typer.Argument(..., metavar="CONFIG.yaml", help="Sweep YAML (see below)."),
+    out: str = typer.Option(..., "--out", "-o", help="Sweep folder (rerun the command to resume)."),
+    set_: list[str] = typer.Option(
+        [], "--set", help="Base override for every cell, e.g. --set learner.buffer_size=4096."
+    ),
+    backend: str = typer.Option(
+        "local", "--backend", help="local (cells in turn) or ray (Ray Tune trials; uavnav[ray])."
+    ),
+    address: str | None = typer.Option(
+        None, "--address", help="Ray cluster address (--backend ray; default: a local Ray)."
+    ),
+    force: bool = typer.Option(False, "--force", help="Discard the sweep already in --out."),
+    progress: bool = typer.Option(False, "--progress/--no-progress", help="Per-cell progress."),
+) -> None:
+    """Train every (variant, map, hyperparameter) cell for all seeds and write DIR/results.csv
+    and DIR/results.png.
+
+    CONFIG.yaml keys: variants: [...], seeds: [...], maps: [presets or files], grid:
+    {learner.learning_rate: [...], ...}, episodes: N, set: [key=value, ...]. Finished cells
+    (with eval.json) are skipped, so rerunning resumes.
+    """
+    from uavnav.sweep import load_sweep, run_sweep
+
+    cfg = load_sweep(config, set_)
+    rows = run_sweep(cfg, out, backend=backend, address=address, force=force, progress=progress)
+    cells = len({r["cell"] for r in rows})
+    greedy = sum(r["greedy_success"] for r in rows) / len(rows)
+    typer.echo(
+        json.dumps({"out": out, "cells": cells, "rows": len(rows), "greedy_success": greedy})
+    )

@@ -1,0 +1,400 @@
+"""Sweeps: a grid over learners × maps × hyperparameters, every cell trained for several seeds.
+
+A sweep YAML::
+
+    variants: [dqn-er, proposed]          # learner presets
+    seeds: [0, 1, 2]                      # trained together, under vmap, in each cell
+    maps: [paper, maps/my.npz]            # preset names or map files (anything `load_map` reads)
+    grid:                                 # dotted TrainConfig fields → values to try
+      learner.learning_rate: [1e-3, 3e-4]
+      learner.tiebreak_delta: [0.5, 1.0]
+    episodes: 300
+    set: [learner.buffer_size=4096]       # base overrides, as `--set` of `uavnav train`
+
+Every cell (variant, map, one value per grid key) is one ``uavnav train`` run folder under
+``DIR/cells/``; the seeds of a cell run in one vmapped run. The whole sweep is checked before any
+training: unknown keys, empty axes, unreadable maps and every cell's config. A cell whose
+folder already has ``eval.json`` is finished and skipped, so rerunning the command resumes; a cell
+with a checkpoint but no ``eval.json`` resumes from it. ``DIR/results.csv`` has one row per
+(cell, seed) and ``DIR/results.png`` plots greedy success per cell.
+
+With ``backend="ray"`` (the optional extra ``uavnav[ray]``) the same cells run as Ray Tune
+trials; the Tune experiment lives in ``DIR/ray`` and is restored with ``Tuner.restore`` when the
+sweep is run again after a crash. Results land in the same table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from uavnav.config import read_yaml, to_dict
+from uavnav.errors import ConfigError, RunFolderError, UavnavError
+from uavnav.io import atomic_path, write_text
+from uavnav.learn.config import VARIANTS, TrainConfig, train_config
+from uavnav.maps.grid import GridMap
+
+SWEEP_KEYS = ("variants", "seeds", "maps", "grid", "episodes", "set")
+RESULT_COLUMNS = (
+    "cell",
+    "variant",
+    "map",
+    "seed",
+    "final_success_rate",
+    "greedy_success",
+    "greedy_steps",
+    "astar_steps",
+)
+
+
+@dataclass(frozen=True)
+class SweepCell:
+    """One (variant, map, hyperparameters) point; all seeds of the sweep train in it."""
+
+    name: str
+    """Folder name under ``DIR/cells`` (unique, filesystem-safe)."""
+    variant: str
+    map_label: str
+    map_spec: str
+    params: tuple[tuple[str, Any], ...]
+    """(dotted key, value) of each grid axis."""
+    config: TrainConfig
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """A validated sweep (see the module docstring for the YAML)."""
+
+    variants: tuple[str, ...]
+    seeds: tuple[int, ...]
+    maps: tuple[str, ...]
+    grid: tuple[tuple[str, tuple[Any, ...]], ...]
+    episodes: int
+    overrides: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "variants": list(self.variants),
+            "seeds": list(self.seeds),
+            "maps": list(self.maps),
+            "grid": {k: list(v) for k, v in self.grid},
+            "episodes": self.episodes,
+            "set": list(self.overrides),
+        }
+
+
+def _list_of(data: dict[str, Any], key: str, where: str) -> list[Any]:
+    value = data.get(key)
+    if value is None:
+        raise ConfigError(f"{where}: {key} is missing; give a non-empty list")
+    if not isinstance(value, list) or not value:
+        raise ConfigError(f"{where}: {key} must be a non-empty list, got {value!r}")
+    return value
+
+
+def parse_sweep(data: dict[str, Any], where: str = "sweep config") -> SweepConfig:
+    """Check a sweep mapping's keys and axes (not yet the maps or the cells' configs)."""
+    unknown = sorted(set(data) - set(SWEEP_KEYS))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {list(SWEEP_KEYS)}")
+    variants = _list_of(data, "variants", where)
+    for v in variants:
+        if v not in VARIANTS:
+            raise ConfigError(f"{where}: unknown variant {v!r} in variants; {sorted(VARIANTS)}")
+    seeds = _list_of(data, "seeds", where)
+    if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds):
+        raise ConfigError(f"{where}: seeds must be non-negative integers, got {seeds}")
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"{where}: seeds must be distinct, got {seeds}")
+    maps = [str(m) for m in _list_of(data, "maps", where)]
+    grid = data.get("grid") or {}
+    if not isinstance(grid, dict):
+        raise ConfigError(f"{where}: grid must map dotted keys to lists of values, got {grid!r}")
+    axes = []
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}: grid.{key} must be a non-empty list, got {values!r}")
+        if key in ("variant", "seeds", "episodes"):
+            raise ConfigError(f"{where}: grid.{key} is an axis of its own; use the {key} key")
+        axes.append((str(key), tuple(values)))
+    episodes = data.get("episodes", 1500)
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ConfigError(f"{where}: episodes must be an integer ≥ 1, got {episodes!r}")
+    overrides = data.get("set") or []
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise ConfigError(f"{where}: set must be a list of key=value strings, got {overrides!r}")
+    return SweepConfig(
+        variants=tuple(variants),
+        seeds=tuple(seeds),
+        maps=tuple(maps),
+        grid=tuple(axes),
+        episodes=episodes,
+        overrides=tuple(overrides),
+    )
+
+
+def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> SweepConfig:
+    """A sweep YAML file; ``overrides`` are appended to its ``set`` list."""
+    data = read_yaml(path)
+    if overrides:
+        data = {**data, "set": [*(data.get("set") or []), *overrides]}
+    return parse_sweep(data, f"sweep config {path}")
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.+-]+", "_", text).strip("_") or "x"
+
+
+def _format_value(value: Any) -> str:
+    return json.dumps(value) if not isinstance(value, str) else value
+
+
+def sweep_cells(sweep: SweepConfig) -> tuple[list[SweepCell], dict[str, GridMap]]:
+    """Every cell with its validated TrainConfig, and the maps by label; errors before work."""
+    from uavnav.maps.sources import load_map
+
+    grids: dict[str, GridMap] = {}
+    specs: dict[str, str] = {}
+    for spec in sweep.maps:
+        grid = load_map(spec)
+        grid.require_reachable()
+        label = _slug(Path(spec).stem if Path(spec).suffix else spec)
+        if label in grids:
+            raise ConfigError(f"maps {specs[label]!r} and {spec!r} share the label {label!r}")
+        grids[label], specs[label] = grid, spec
+    keys = [k for k, _ in sweep.grid]
+    cells = []
+    for variant, label, values in itertools.product(
+        sweep.variants, grids, itertools.product(*(v for _, v in sweep.grid))
+    ):
+        params = tuple(zip(keys, values, strict=True))
+        extra = [f"{k}={_format_value(v)}" for k, v in params]
+        try:
+            cfg = train_config(
+                variant,
+                overrides=[*sweep.overrides, *extra],
+                episodes=sweep.episodes,
+                seeds=list(sweep.seeds),
+            )
+        except UavnavError as exc:
+            raise ConfigError(f"sweep cell {variant}/{label} {dict(params)}: {exc}") from None
+        name = "__".join(
+            [
+                _slug(variant),
+                label,
+                *(f"{_slug(k.split('.')[-1])}={_slug(str(v))}" for k, v in params),
+            ]
+        )
+        cells.append(SweepCell(name, variant, label, specs[label], params, cfg))
+    return cells, grids
+
+
+def cell_done(folder: Path) -> bool:
+    """A finished cell has its eval.json."""
+    return (folder / "eval.json").is_file()
+
+
+def run_cell(cell: SweepCell, grid: GridMap, folder: Path, progress: bool = False) -> None:
+    """Train one cell (all seeds in one vmapped run), resuming a partial folder."""
+    from uavnav.learn.experiment import train_run
+
+    if cell_done(folder):
+        return
+    resume = (folder / "manifest.json").is_file() and (folder / "checkpoints").is_dir()
+    train_run(grid, cell.config, folder, resume=resume, force=not resume, progress=progress)
+
+
+def cell_rows(cell: SweepCell, folder: Path) -> list[dict[str, Any]]:
+    """The results rows of a finished cell, read back from its eval.json and metrics.csv."""
+    evaluation = json.loads((folder / "eval.json").read_text())
+    final: dict[int, float] = {}
+    with open(folder / "metrics.csv", newline="") as handle:
+        for row in csv.DictReader(handle):
+            final[int(row["seed"])] = float(row["success_rate"])  # the last row of each seed wins
+    rows = []
+    for seed in evaluation["seeds"]:
+        row: dict[str, Any] = {"cell": cell.name, "variant": cell.variant, "map": cell.map_label}
+        row.update({k: v for k, v in cell.params})
+        row.update(
+            seed=seed["seed"],
+            final_success_rate=final[int(seed["seed"])],
+            greedy_success=int(bool(seed["success"])),
+            greedy_steps=seed["steps"],
+            astar_steps=evaluation["astar_steps"],
+        )
+        rows.append(row)
+    return rows
+
+
+def write_results(out: Path, sweep: SweepConfig, rows: list[dict[str, Any]]) -> Path:
+    """``results.csv``: one row per (cell, seed); grid keys are columns between map and seed."""
+    keys = [k for k, _ in sweep.grid]
+    columns = [*RESULT_COLUMNS[:3], *keys, *RESULT_COLUMNS[3:]]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return write_text(out / "results.csv", buf.getvalue())
+
+
+def plot_results(out: Path, rows: list[dict[str, Any]]) -> Path:
+    """Greedy success and final training success per cell (mean over seeds, seeds as dots)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from uavnav.report.style import DPI, learner_color
+
+    cells = list(dict.fromkeys(r["cell"] for r in rows))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(cells) + 2), 4.8))
+    for i, name in enumerate(cells):
+        mine = [r for r in rows if r["cell"] == name]
+        colour = learner_color(mine[0]["variant"])
+        greedy = [r["greedy_success"] for r in mine]
+        final = [r["final_success_rate"] for r in mine]
+        ax.bar(i - 0.2, np.mean(greedy), width=0.4, color=colour, alpha=0.9)
+        ax.bar(i + 0.2, np.mean(final), width=0.4, color=colour, alpha=0.4)
+        ax.scatter(np.full(len(final), i + 0.2), final, color="black", s=8, zorder=3)
+    ax.set_xticks(range(len(cells)), cells, rotation=30, ha="right", fontsize=7)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("success (dark: greedy, light: last 100 training episodes)")
+    fig.tight_layout()
+    path = out / "results.png"
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _open_sweep_folder(out: Path, sweep: SweepConfig, force: bool) -> None:
+    from uavnav.runs import open_run_folder
+
+    existing = (out / "manifest.json").is_file()
+    if existing and not force:
+        manifest = json.loads((out / "manifest.json").read_text())
+        if manifest.get("kind") != "sweep":
+            raise RunFolderError(f"{out} holds a {manifest.get('kind')!r} run, not a sweep")
+    open_run_folder(out, sweep.to_dict(), kind="sweep", force=force, resume=existing and not force)
+
+
+def run_sweep(
+    sweep: SweepConfig,
+    out: str | Path,
+    *,
+    backend: str = "local",
+    address: str | None = None,
+    force: bool = False,
+    progress: bool = False,
+) -> list[dict[str, Any]]:
+    """Run every unfinished cell, then write ``results.csv`` and ``results.png``; return the rows.
+
+    Rerunning with the same sweep resumes (finished cells are skipped); another sweep in the same
+    folder is refused unless ``force``.
+    """
+    if backend not in ("local", "ray"):
+        raise ConfigError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if address is not None and backend != "ray":
+        raise ConfigError("--address only applies to --backend ray")
+    cells, grids = sweep_cells(sweep)
+    out = Path(out)
+    _open_sweep_folder(out, sweep, force)
+    write_text(
+        out / "cells.yaml", yaml.safe_dump([_cell_record(c) for c in cells], sort_keys=False)
+    )
+    cells_dir = out / "cells"
+    if backend == "ray":
+        run_ray(cells, grids, out, address)
+    else:
+        for cell in cells:
+            run_cell(cell, grids[cell.map_label], cells_dir / cell.name, progress=progress)
+    rows = [row for cell in cells for row in cell_rows(cell, cells_dir / cell.name)]
+    write_results(out, sweep, rows)
+    plot_results(out, rows)
+    return rows
+
+
+def _cell_record(cell: SweepCell) -> dict[str, Any]:
+    return {
+        "name": cell.name,
+        "variant": cell.variant,
+        "map": cell.map_spec,
+        "params": {k: v for k, v in cell.params},
+        "config": to_dict(cell.config),
+    }
+
+
+def ray_available() -> bool:
+    """Whether the optional extra ``uavnav[ray]`` (Ray Tune) is installed."""
+    try:
+        import ray  # noqa: F401
+        from ray import tune  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_ray(
+    cells: list[SweepCell], grids: dict[str, GridMap], out: Path, address: str | None
+) -> None:
+    """Run the unfinished cells as Ray Tune trials (one trial per cell, restorable)."""
+    if not ray_available():
+        raise ConfigError(
+            "--backend ray needs the optional extra: pip install 'uavnav[ray]' (ray[tune])"
+        )
+    import ray
+    from ray import tune
+
+    todo = [c for c in cells if not cell_done(out / "cells" / c.name)]
+    if not todo:
+        return
+    by_name = {c.name: c for c in todo}
+    cells_dir = (out / "cells").resolve()
+    map_files = {}
+    for label, grid in grids.items():
+        map_files[label] = str(grid.save(out / "maps" / f"{label}.npz").resolve())
+
+    def trainable(config: dict[str, Any]) -> dict[str, Any]:
+        from uavnav.sweep import cell_rows, run_cell
+
+        cell = by_name[config["cell"]]
+        grid = GridMap.load(map_files[cell.map_label], name=cell.map_label)
+        folder = cells_dir / cell.name
+        run_cell(cell, grid, folder)
+        rows = cell_rows(cell, folder)
+        return {
+            "greedy_success": sum(r["greedy_success"] for r in rows) / len(rows),
+            "final_success_rate": sum(r["final_success_rate"] for r in rows) / len(rows),
+        }
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        storage = str(out.resolve())
+        path = out.resolve() / "ray"
+        if path.is_dir() and tune.Tuner.can_restore(str(path)):
+            tuner = tune.Tuner.restore(str(path), trainable=trainable, resume_errored=True)
+        else:
+            tuner = tune.Tuner(
+                trainable,
+                param_space={"cell": tune.grid_search([c.name for c in todo])},
+                run_config=tune.RunConfig(name="ray", storage_path=storage, verbose=0),
+            )
+        results = tuner.fit()
+        errors = [r.error for r in results if r.error is not None]
+        if errors:
+            raise RunFolderError(f"{len(errors)} Ray trial(s) failed; first: {errors[0]}")
+    finally:
+        if started_here:
+            ray.shutdown()

@@ -1,0 +1,51 @@
+from __future__ import annotations
+
+import pytest
+
+from uavnav.errors import ConfigError
+from uavnav.learn.config import VARIANTS
+from uavnav.learn.generalize import (
+    HELD_OUT_SEED_BASE,
+    GeneralistConfig,
+    generalist_config,
+)
+from uavnav.learn.train import TrainConfig
+
+
+@pytest.mark.parametrize("kind", ["coords", "onehot"])
+def test_refuses_encodings_that_cannot_generalise(kind: str) -> None:
+    with pytest.raises(ConfigError, match=f"observation.kind must be 'patch'.*got '{kind}'"):
+        generalist_config(overrides=[f"train.observation.kind={kind}"])
+
+
+def test_refuses_a_raw_train_config_with_coords() -> None:
+    with pytest.raises(ConfigError, match="patch"):
+        GeneralistConfig(train=TrainConfig())  # TrainConfig's own default is coords
+
+
+def test_defaults_are_patch_and_the_proposed_switches() -> None:
+    cfg = generalist_config()
+    assert cfg.train.observation.kind == "patch"
+    assert cfg.train.variant == "proposed"
+    for key, value in VARIANTS["proposed"].items():
+        assert getattr(cfg.train.learner, key) == value
+    assert cfg.maps.shape == (20, 20, 10) and cfg.maps.density == 0.2
+    assert cfg.maps.min_distance_fraction > 0
+    assert cfg.map_seeds == range(0, 512)
+
+
+def test_variant_switches_then_explicit_overrides() -> None:
+    cfg = generalist_config(overrides=["train.variant=dqn-er", "train.learner.tiebreak=true"])
+    assert cfg.train.learner.replay == "uniform"
+    assert cfg.train.learner.tiebreak is True  # explicit value beats the preset's default
+
+
+def test_training_seeds_stay_below_the_held_out_seeds() -> None:
+    generalist_config(overrides=[f"map_seed_offset={HELD_OUT_SEED_BASE - 10}", "train_maps=10"])
+    with pytest.raises(ConfigError, match="held-out"):
+        generalist_config(overrides=[f"map_seed_offset={HELD_OUT_SEED_BASE - 10}", "train_maps=11"])
+
+
+def test_unknown_key_is_named() -> None:
+    with pytest.raises(ConfigError, match="train_mapz"):
+        generalist_config(overrides=["train_mapz=3"])

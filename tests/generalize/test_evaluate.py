@@ -1,0 +1,176 @@
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from uavnav.errors import MapError, RunFolderError
+from uavnav.learn.config import train_config
+from uavnav.learn.evaluate import greedy_rollout
+from uavnav.learn.generalize import (
+    HELD_OUT_SEED_BASE,
+    evaluate_checkpoint,
+    greedy_rollouts,
+    held_out_maps,
+    load_policy,
+    parse_map_spec,
+    write_evaluation,
+)
+from uavnav.learn.networks import Dense
+from uavnav.learn.train import map_bank
+from uavnav.maps.generate import RandomMapConfig
+from uavnav.maps.grid import GridMap
+
+
+def _always(action: int, obs_size: int) -> tuple[Dense, ...]:
+    """A network whose Q-values prefer ``action`` in every state."""
+    bias = np.zeros(6, np.float32)
+    bias[action] = 1.0
+    return (Dense(w=jnp.zeros((1, obs_size, 6)), b=jnp.asarray(bias)[None]),)
+
+
+def test_hand_worked_rollouts_goal_obstacle_timeout() -> None:
+    cfg = train_config("dqn-er", overrides=["observation.kind=patch", "mdp.max_steps=7"])
+    occ = np.zeros((5, 2, 2), dtype=bool)
+    blocked = occ.copy()
+    blocked[2, 0, 0] = True
+    grids = [
+        GridMap(occ, start=(0, 0, 0), goal=(4, 0, 0)),  # +row reaches it in 4 moves
+        GridMap(blocked, start=(0, 0, 0), goal=(4, 0, 0)),  # hits (2, 0, 0) on move 2
+        GridMap(occ, start=(0, 0, 0), goal=(4, 1, 0)),  # stuck against the edge at row 4
+    ]
+    batch = greedy_rollouts(_always(0, cfg.observation.size((5, 2, 2))), map_bank(grids), cfg)
+    assert batch.outcome.tolist() == [[0, 1, 2]]
+    assert batch.steps.tolist() == [[4, 2, 7]]
+    assert batch.paths[0, 0, :5].tolist() == [[r, 0, 0] for r in range(5)]
+    assert batch.paths[0, 2, -1].tolist() == [4, 0, 0]
+
+
+def test_vectorised_rollout_matches_the_one_map_loop(tiny_generalist: Path) -> None:
+    policy = load_policy(tiny_generalist)
+    grids = held_out_maps(RandomMapConfig(shape=(6, 6, 3), density=0.1), 5)
+    batch = greedy_rollouts(policy.params, map_bank(grids), policy.config)
+    names = {"goal": 0, "obstacle": 1, "timeout": 2}
+    for s in range(len(policy.config.seeds)):
+        params = tuple(Dense(layer.w[s], layer.b[s]) for layer in policy.params)
+        for m, grid in enumerate(grids):
+            ref = greedy_rollout(params, grid, policy.config)
+            assert batch.steps[s, m] == ref.steps
+            assert batch.outcome[s, m] == names[ref.outcome]
+            assert np.array_equal(batch.paths[s, m, : ref.steps + 1], ref.path)
+
+
+def test_evaluation_is_deterministic_and_never_beats_astar(
+    tiny_generalist: Path, tmp_path: Path
+) -> None:
+    first = evaluate_checkpoint(tiny_generalist, "density=0.05", 6)
+    second = evaluate_checkpoint(tiny_generalist, "density=0.05", 6)
+    policy = first["policies"][1]
+    assert policy["episodes"] == second["policies"][1]["episodes"]
+    assert first["maps"]["config"]["shape"] == [6, 6, 3]  # the run's training shape
+    assert first["maps"]["seeds"] == [HELD_OUT_SEED_BASE, HELD_OUT_SEED_BASE + 6]
+    assert len(policy["episodes"]) == 2 * 6  # two seeds × six maps
+    for e in policy["episodes"]:
+        if e["outcome"] == "goal":
+            assert e["steps"] >= e["astar_steps"] and e["ratio"] >= 1.0
+        assert e["map_seed"] >= HELD_OUT_SEED_BASE
+    s = policy["summary"]
+    assert s["success_rate"] + s["collision_rate"] + s["timeout_rate"] == pytest.approx(1.0)
+    astar = first["policies"][0]["summary"]
+    assert astar["success_rate"] == 1.0 and astar["ratio"]["mean"] == 1.0
+    json_path, png = write_evaluation(first, tmp_path / "eval.json")
+    assert json.loads(json_path.read_text())["maps"]["count"] == 6
+    assert png.stat().st_size > 1000
+
+
+def test_coords_baseline_is_evaluated_on_the_same_maps(
+    tiny_generalist: Path, tmp_path: Path
+) -> None:
+    from uavnav.learn.experiment import train_run
+    from uavnav.maps.generate import generate
+
+    cfg = train_config(
+        "dqn-er",
+        overrides=["learner.buffer_size=256", "learner.batch_size=16", "mdp.max_steps=20"],
+        episodes=10,
+    )
+    grid = generate(RandomMapConfig(shape=(6, 6, 3), density=0.1), 3)
+    train_run(grid, cfg, tmp_path / "coords", progress=False)
+    result = evaluate_checkpoint(tiny_generalist, None, 4, baseline=tmp_path / "coords")
+    labels = [p["label"] for p in result["policies"]]
+    assert labels == ["astar", "proposed", "dqn-er (one map)"]
+    baseline = result["policies"][2]
+    assert baseline["observation"]["kind"] == "coords"
+    assert [e["map_seed"] for e in baseline["episodes"]] == list(range(*result["maps"]["seeds"]))
+    assert [e["astar_steps"] for e in baseline["episodes"]] == result["maps"]["astar_steps"]
+
+
+def test_checkpoint_of_another_encoding_is_refused(tiny_generalist: Path, tmp_path: Path) -> None:
+    from uavnav.learn.experiment import train_run
+    from uavnav.maps.generate import generate
+
+    cfg = train_config(
+        "proposed",
+        overrides=["learner.buffer_size=256", "learner.batch_size=16"],
+        episodes=2,
+        seeds=[0, 1],
+    )
+    grid = generate(RandomMapConfig(shape=(6, 6, 3), density=0.1), 3)
+    train_run(grid, cfg, tmp_path / "coords", progress=False)
+    forged = tmp_path / "forged"
+    shutil.copytree(tiny_generalist, forged)
+    shutil.copy(tmp_path / "coords/checkpoints/state.npz", forged / "checkpoints/state.npz")
+    with pytest.raises(RunFolderError, match=r"size 3 \(coords\).*another encoding"):
+        evaluate_checkpoint(forged, None, 2)
+
+
+def test_checkpoint_of_another_version_is_refused(tiny_generalist: Path, tmp_path: Path) -> None:
+    old = tmp_path / "old"
+    shutil.copytree(tiny_generalist, old)
+    manifest = json.loads((old / "manifest.json").read_text())
+    manifest["versions"]["uavnav"] = "0.0.1"
+    (old / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(RunFolderError, match=r"uavnav 0\.0\.1"):
+        load_policy(old)
+
+
+def test_map_spec_overrides_and_yaml(tmp_path: Path) -> None:
+    base = RandomMapConfig(shape=(6, 6, 3))
+    cfg = parse_map_spec("shape=[8,7,3],density=0.3", base)
+    assert cfg.shape == (8, 7, 3) and cfg.density == 0.3
+    spec = tmp_path / "maps.yaml"
+    spec.write_text("source: random\nseed: 4\nshape: [5, 5, 2]\ndensity: 0.1\n")
+    assert parse_map_spec(str(spec)).shape == (5, 5, 2)
+    with pytest.raises(MapError, match="key=value"):
+        parse_map_spec("dense", base)
+    with pytest.raises(Exception, match="density"):
+        parse_map_spec("density=0.9", base)
+
+
+def test_a_spec_without_solvable_maps_fails_before_work() -> None:
+    cfg = parse_map_spec("shape=[1,1,2],density=0.6,carve=false,max_tries=1")
+    with pytest.raises(MapError, match=r"cannot produce a solvable map \(seed 1000000\)"):
+        held_out_maps(cfg, 3)
+
+
+def test_cli_evaluate_writes_json_and_figure(tiny_generalist: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from uavnav.cli import app
+
+    out = tmp_path / "held_out.json"
+    result = CliRunner().invoke(
+        app,
+        ["evaluate", str(tiny_generalist), "--maps", "density=0.1", "-n", "3", "--out", str(out)],
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.read_text())
+    assert [p["label"] for p in data["policies"]] == ["astar", "proposed"]
+    assert out.with_suffix(".png").is_file()
+    manifest = json.loads((tiny_generalist / "manifest.json").read_text())
+    assert manifest["kind"] == "generalist" and manifest["observation"]["kind"] == "patch"
+    assert (tiny_generalist / "metrics.csv").read_text().startswith("variant,seed,episode")
