@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/uavnav demo --out runs/demo
+	$(BIN)/uavnav compare paper --out runs/demo --force
 
 test: $(STAMP)
 	$(BIN)/ruff check src tests bench

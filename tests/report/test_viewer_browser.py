@@ -15,7 +15,7 @@ from uavnav.report.viewer import trace_names
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-@pytest.mark.slow  # ~10 s: starts a browser
+# ~10 s: starts a browser; .ci/run installs Chromium so CI runs it
 @pytest.mark.skipif(
     CHROMIUM is None,
     reason="no chromium/chromium-browser on PATH (apt-get "

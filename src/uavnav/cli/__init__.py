@@ -23,9 +23,26 @@ app = typer.Typer(
 
 def _register() -> None:
     # One line per command module (keep this block sorted).
+    from uavnav.cli import compare as compare_cli
+    from uavnav.cli import evaluate as evaluate_cli
+    from uavnav.cli import fly as fly_cli
     from uavnav.cli import map as map_cli
+    from uavnav.cli import plan as plan_cli
+    from uavnav.cli import report as report_cli
+    from uavnav.cli import sweep as sweep_cli
+    from uavnav.cli import train as train_cli
+    from uavnav.cli import trajectory as trajectory_cli
 
+    app.command("compare")(compare_cli.compare)
+    app.command("evaluate")(evaluate_cli.evaluate)
+    app.command("fly")(fly_cli.fly)
     app.add_typer(map_cli.app, name="map")
+    app.command("plan")(plan_cli.plan)
+    app.command("report")(report_cli.report)
+    app.command("sweep")(sweep_cli.sweep)
+    app.command("train")(train_cli.train)
+    app.command("train-generalist")(evaluate_cli.train_generalist)
+    app.command("trajectory")(trajectory_cli.trajectory)
 
 
 _register()

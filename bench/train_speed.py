@@ -1,0 +1,183 @@
+"""Training-speed bench: uavnav's compiled DQN against Stable-Baselines3's DQN on the paper map.
+
+Both learners use the same workload: the ``paper`` map (10×10×10), an MLP with hidden layers
+(64, 64), batch 64, one gradient update per environment step, replay of 16384 transitions,
+learning from step 256, a hard target copy every 250 updates, on the CPU.
+
+- SB3: ``DQN("MlpPolicy", gymnasium.make("uavnav/Grid3D-v0", map="paper"))`` with those
+  settings, timed over ``model.learn(total_timesteps=N)``. SB3 trains one seed per process, so
+  16 seeds cost 16 times one seed: its aggregate rate is its one-seed rate.
+- uavnav: ``make_train`` for the variants ``proposed`` (prioritized replay, tie-break, L2) and
+  ``dqn-er`` (uniform replay), for 1 seed and for 16 seeds under ``vmap``. A first short
+  ``run_until`` (one episode) includes the XLA compile and is reported on its own; the rate is
+  measured on a second, longer ``run_until`` from there, counting the environment steps the
+  seeds actually took (aggregate over seeds).
+
+Env steps per second is the figure of merit; the ratio is uavnav / SB3. By default both sides
+run on one CPU thread (``torch.set_num_threads(1)``; XLA without its Eigen thread pool): with
+these small networks extra threads buy little, and on a shared machine torch's two threads were
+measured 15× slower than one. ``--threads`` leaves both libraries at their defaults. Timings are
+wall-clock; on a shared machine say so when reporting them.
+
+Run: ``.venv/bin/python bench/train_speed.py [--sb3-steps 5000] [--episodes 60] [--threads]``.
+Needs the ``bench`` extra: ``torch==2.13.0`` (CPU build) and ``stable-baselines3==2.9.2``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+#: XLA on one thread; must be in the environment before jax is first imported.
+SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+if "--threads" not in sys.argv:
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {SINGLE_THREAD_XLA}".strip()
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from uavnav.learn.config import train_config  # noqa: E402
+from uavnav.learn.train import make_train, map_bank, seed_keys  # noqa: E402
+from uavnav.maps import load_map  # noqa: E402
+
+#: The shared workload (also uavnav's defaults; stated here so the two sides visibly agree).
+HIDDEN = (64, 64)
+BATCH = 64
+BUFFER = 16384
+LEARNING_STARTS = 256
+TARGET_UPDATE = 250
+LEARNING_RATE = 1e-3
+GAMMA = 0.99
+
+
+@dataclass(frozen=True)
+class Timing:
+    """One measured configuration."""
+
+    label: str
+    seeds: int
+    env_steps: int
+    seconds: float
+    compile_seconds: float | None = None
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.env_steps / self.seconds
+
+
+def time_sb3(steps: int, seed: int = 0) -> Timing:
+    """SB3 DQN on the Gymnasium face of the same MDP, one seed."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import DQN
+
+    import uavnav  # noqa: F401  (registers uavnav/Grid3D-v0)
+
+    env = gym.make("uavnav/Grid3D-v0", map="paper")
+    model = DQN(
+        "MlpPolicy",
+        env,
+        policy_kwargs={"net_arch": list(HIDDEN)},
+        learning_rate=LEARNING_RATE,
+        buffer_size=BUFFER,
+        learning_starts=LEARNING_STARTS,
+        batch_size=BATCH,
+        gamma=GAMMA,
+        train_freq=1,
+        gradient_steps=1,
+        target_update_interval=TARGET_UPDATE,
+        device="cpu",
+        seed=seed,
+        verbose=0,
+    )
+    start = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    seconds = time.perf_counter() - start
+    env.close()
+    return Timing(f"sb3 (torch {torch.get_num_threads()} threads)", 1, steps, seconds)
+
+
+def time_uavnav(variant: str, n_seeds: int, episodes: int) -> Timing:
+    """uavnav's compiled learner: one-episode warm-up (compile), then ``episodes`` timed."""
+    grid = load_map("paper")
+    cfg = train_config(
+        variant,
+        episodes=episodes + 1,
+        seeds=list(range(n_seeds)),
+        learner={
+            "hidden": list(HIDDEN),
+            "batch_size": BATCH,
+            "buffer_size": BUFFER,
+            "learning_starts": LEARNING_STARTS,
+            "train_every": 1,
+            "target_update": TARGET_UPDATE,
+            "learning_rate": LEARNING_RATE,
+            "gamma": GAMMA,
+        },
+    )
+    trainer = make_train(cfg, map_bank(grid))
+    start = time.perf_counter()
+    state = jax.block_until_ready(trainer.init(seed_keys(cfg.seeds)))
+    state = jax.block_until_ready(trainer.run_until(state, jnp.int32(1)))
+    compile_seconds = time.perf_counter() - start
+    before = int(np.sum(np.asarray(state.total_steps)))
+    start = time.perf_counter()
+    state = jax.block_until_ready(trainer.run_until(state, jnp.int32(episodes + 1)))
+    seconds = time.perf_counter() - start
+    steps = int(np.sum(np.asarray(state.total_steps))) - before
+    return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sb3-steps", type=int, default=5000, help="SB3 env steps to time")
+    parser.add_argument(
+        "--episodes", type=int, default=60, help="uavnav episodes per seed to time (≤ 100 steps)"
+    )
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 16], help="uavnav seed counts")
+    parser.add_argument(
+        "--variants", nargs="+", default=["proposed", "dqn-er"], help="uavnav learners"
+    )
+    parser.add_argument(
+        "--threads", action="store_true", help="leave torch and XLA at their default threads"
+    )
+    args = parser.parse_args()
+    if not args.threads:
+        import torch
+
+        torch.set_num_threads(1)
+
+    print(
+        f"paper map, MLP {HIDDEN}, batch {BATCH}, buffer {BUFFER}, 1 update/step, CPU "
+        f"({os.cpu_count()} cores visible, jax {jax.__version__} on {jax.devices()[0].platform}, "
+        f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r})"
+    )
+    sb3 = time_sb3(args.sb3_steps)
+    rows = [sb3]
+    for variant in args.variants:
+        for n in args.seeds:
+            rows.append(time_uavnav(variant, n, args.episodes))
+
+    print(
+        f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
+        f"{'compile s':>9} {'× sb3':>7}"
+    )
+    for row in rows:
+        compile_s = f"{row.compile_seconds:9.1f}" if row.compile_seconds is not None else " " * 9
+        ratio = row.steps_per_second / sb3.steps_per_second
+        print(
+            f"{row.label:<28} {row.seeds:>5} {row.env_steps:>10} {row.seconds:>8.2f} "
+            f"{row.steps_per_second:>9.0f} {compile_s} {ratio:>7.2f}"
+        )
+    print(
+        "× sb3 = uavnav env steps/s (aggregate over its seeds) / SB3's one-seed rate; SB3 runs "
+        "seeds one after another, so that is also its 16-seed aggregate."
+    )
+
+
+if __name__ == "__main__":
+    main()
