@@ -22,6 +22,20 @@ from uavnav import __version__
 from uavnav.errors import RunFolderError
 from uavnav.io import write_json, write_text
 
+#: Columns of ``metrics.csv``, in the documented order (docs/run-folder.md).
+METRIC_COLUMNS: tuple[str, ...] = (
+    "variant",
+    "seed",
+    "episode",
+    "reward",
+    "steps",
+    "loss",
+    "epsilon",
+    "success",
+    "success_rate",
+    "mean_q",
+)
+
 LIBRARIES = ("jax", "jaxlib", "optax", "numpy", "scipy", "gymnasium", "scikit-image", "matplotlib")
 
 

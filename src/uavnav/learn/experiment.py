@@ -27,20 +27,8 @@ from uavnav.learn.config import TrainConfig
 from uavnav.learn.evaluate import greedy_rollout, policy_field
 from uavnav.learn.train import TrainState, make_train, map_bank, seed_keys
 from uavnav.maps.grid import GridMap
-from uavnav.runs import open_run_folder
+from uavnav.runs import METRIC_COLUMNS, open_run_folder
 
-METRIC_COLUMNS = (
-    "variant",
-    "seed",
-    "episode",
-    "reward",
-    "steps",
-    "loss",
-    "epsilon",
-    "success",
-    "success_rate",
-    "mean_q",
-)
 ROLLING_WINDOW = 100
 PROGRESS_CHUNK = 50
 

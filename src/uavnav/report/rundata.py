@@ -20,20 +20,8 @@ import yaml
 from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
 from uavnav.report.style import learner_order
+from uavnav.runs import METRIC_COLUMNS
 
-#: Columns of ``metrics.csv``, in the documented order.
-METRIC_COLUMNS: tuple[str, ...] = (
-    "variant",
-    "seed",
-    "episode",
-    "reward",
-    "steps",
-    "loss",
-    "epsilon",
-    "success",
-    "success_rate",
-    "mean_q",
-)
 #: The numeric per-episode curves of ``metrics.csv``.
 CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
 
