@@ -5,7 +5,6 @@ import pytest
 
 from uavnav.plan.grid_graph import (
     ALL_MOVES,
-    FACE_IN_ALL,
     FACE_MOVES,
     allowed_moves,
     fewest_moves_from,
@@ -24,7 +23,8 @@ def test_edges_are_the_visible_neighbour_moves():
     for k, move in enumerate(ALL_MOVES):
         expected = los.is_free(cells) & los.visible_cells(cells, cells + move)
         assert np.array_equal(allowed[:, k], expected), move
-    assert np.array_equal(allowed[:, FACE_IN_ALL], allowed_moves(occ, FACE_MOVES))
+    face = [int(np.flatnonzero((m == ALL_MOVES).all(axis=1))[0]) for m in FACE_MOVES]
+    assert np.array_equal(allowed[:, face], allowed_moves(occ, FACE_MOVES))
 
 
 def test_diagonal_past_an_edge_obstacle_is_not_an_edge():

@@ -4,7 +4,8 @@ Theta* in pure Python over a 100k-cell grid takes seconds, so we get the same ki
 C-backed searches plus vectorised line-of-sight work:
 
 1. guide paths: the 6-connected A* path, and the shortest 26-connected path whose diagonal moves
-   cut no corner (scipy's C Dijkstra over the sparse graph of :mod:`uavnav.plan.grid_graph`);
+   cut no corner (scipy's C Dijkstra over the sparse graph of :mod:`uavnav.plan.grid_graph`),
+   searched within a few cells of the A* path;
 2. for each guide, the shortest polyline through a subsequence of its cells whose segments have
    line of sight (exact dynamic programming over all pairs);
 3. string pulling: every interior vertex moves to whichever of its 26 neighbour cells shortens
@@ -19,16 +20,11 @@ with line of sight.
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from uavnav.maps.grid import GridMap
-from uavnav.plan.astar import PlanResult, check_endpoints, grid_path
-from uavnav.plan.grid_graph import (
-    ALL_MOVES,
-    FACE_IN_ALL,
-    allowed_moves,
-    move_graph,
-    shortest_path,
-)
+from uavnav.plan.astar import PlanResult, grid_path
+from uavnav.plan.grid_graph import ALL_MOVES, allowed_moves, move_graph, shortest_path
 from uavnav.plan.line_of_sight import LineOfSight
 from uavnav.plan.waypoints import (
     merge_duplicates,
@@ -36,6 +32,10 @@ from uavnav.plan.waypoints import (
     shortest_subsequence,
     shortest_subsequence_below,
 )
+
+#: Half-width (cells, Chebyshev) of the corridor around the A* path that the 26-connected guide
+#: is searched in: on the benchmark maps 6 gives the same paths as the whole grid in half the time.
+_CORRIDOR = 6
 
 #: Rounds of string pulling; each round moves every vertex by at most one cell.
 _MAX_ROUNDS = 200
@@ -89,18 +89,23 @@ def anyangle(grid: GridMap, clearance: float = 0.0) -> PlanResult:
     ``length`` is in grid units.
     """
     los = LineOfSight(grid.occupancy, clearance)
-    check_endpoints(grid, los)
-    moves = allowed_moves(los.blocked, ALL_MOVES)
-    straight = grid_path(grid, los, moves[:, FACE_IN_ALL])  # raises when the goal is unreachable
-    # The 6-connected path is a 26-connected one too, so the search can stop at its length.
+    straight = grid_path(grid, los)  # raises when the goal is unreachable
+    # The 26-connected guide is searched in a corridor around the A* path (which keeps to the
+    # straight line where it can); the A* path lies in it and is a 26-connected path too, so
+    # the search can also stop at its length.
+    on_path = np.zeros(grid.shape, dtype=bool)
+    on_path[tuple(straight.T)] = True
+    corridor = ndimage.maximum_filter(on_path, size=2 * _CORRIDOR + 1)
+    moves = allowed_moves(los.blocked | ~corridor, ALL_MOVES)
     graph = move_graph(moves, ALL_MOVES, grid.shape)
     diagonal = shortest_path(graph, grid.shape, grid.start, grid.goal, limit=len(straight) + 1e-6)
-    guides = (straight, diagonal if diagonal is not None else straight)
+    if diagonal is None:  # cannot happen (the A* path is in the graph); stay safe regardless
+        diagonal = straight
     # The 26-connected guide nearly always wins. The A* guide's shortest subsequence is sought
-    # only below that length (cheap: most pairs are ruled out by distance alone); when one
-    # exists it is pulled too. Either way the result never exceeds the pruned A* path.
-    best = _pull_strings(los, shortest_subsequence(los.blocked, guides[1], los=los))
-    via_astar = shortest_subsequence_below(los, guides[0], path_length(best))
+    # only below that length (branch and bound rules out most pairs unseen); when one exists it
+    # is pulled too. Either way the result never exceeds the pruned A* path.
+    best = _pull_strings(los, shortest_subsequence(los.blocked, diagonal, los=los))
+    via_astar = shortest_subsequence_below(los, straight, path_length(best))
     if via_astar is not None:
         via_astar = _pull_strings(los, via_astar)
         if path_length(via_astar) < path_length(best) - _GAIN:

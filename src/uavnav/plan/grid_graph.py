@@ -24,9 +24,6 @@ FACE_MOVES = MOVES.astype(np.int64)
 #: All 26 moves to a neighbouring cell.
 ALL_MOVES = np.array([m for m in itertools.product((-1, 0, 1), repeat=3) if any(m)], np.int64)
 
-#: Where each face move sits in :data:`ALL_MOVES`.
-FACE_IN_ALL = np.array([int(np.flatnonzero((m == ALL_MOVES).all(axis=1))[0]) for m in FACE_MOVES])
-
 
 def allowed_moves(blocked: np.ndarray, moves: np.ndarray) -> np.ndarray:
     """bool (cells, moves): whether each move from each cell has line of sight (all the cells
