@@ -32,3 +32,8 @@ class ExportError(UavnavError):
 
 class RunFolderError(UavnavError):
     """An output folder holds another run, or a --resume folder does not match."""
+
+
+class PathError(UavnavError):
+    """A path or point list is malformed: wrong shape, off the grid, or a segment through an
+    obstacle."""

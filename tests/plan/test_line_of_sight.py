@@ -7,8 +7,7 @@ import pytest
 from plan_reference import entry_parameter, sampled_cells, touched_cells
 from scipy import ndimage
 
-from uavnav.errors import ConfigError, MapError
-from uavnav.plan.errors import PathError
+from uavnav.errors import ConfigError, MapError, PathError
 from uavnav.plan.line_of_sight import LineOfSight, inflate, line_of_sight, traversed_cells
 
 

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from plan_reference import random_grid, segment_is_clear
 
-from uavnav.errors import UnreachableGoalError
+from uavnav.errors import PathError, UnreachableGoalError
 from uavnav.plan.astar import astar
-from uavnav.plan.errors import PathError
 from uavnav.plan.line_of_sight import LineOfSight
 from uavnav.plan.waypoints import (
     merge_duplicates,

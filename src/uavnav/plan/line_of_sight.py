@@ -21,8 +21,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from uavnav.errors import ConfigError, MapError
-from uavnav.plan.errors import PathError
+from uavnav.errors import ConfigError, MapError, PathError
 
 #: A coordinate this close to an integer (in cells) lies on the grid plane: the cells on both
 #: sides count as traversed.

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavnav.plan.errors import PathError
+from uavnav.errors import PathError
 from uavnav.plan.line_of_sight import LineOfSight, as_occupancy, as_points
 
 
