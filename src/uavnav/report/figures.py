@@ -211,7 +211,7 @@ def _flight_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int) -> None
             *flight.flown.T,
             color=color,
             linewidth=2.0,
-            label=f"flown ({flight.t[-1]:.1f} s, RMSE {100 * flight.rmse_m:.1f} cm)",
+            label=f"flown ({flight.t[-1]:.1f} s, RMSE {1000 * flight.rmse_m:.3f} mm)",
         )
     draw_start_goal_3d(ax, grid)
     setup_axes_3d(ax, grid)

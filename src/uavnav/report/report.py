@@ -36,7 +36,7 @@ def learner_table(summary: dict[str, Any]) -> list[str]:
     head = (
         "| learner | seeds | episodes to 100 % (W-window) | final success rate % | "
         "greedy success % | greedy steps (A*: {a}) | waypoint length, cells | flown length, "
-        "cells (any-angle: {aa:.2f}) | tracking RMSE, cm |"
+        "cells (any-angle: {aa:.2f}) | tracking RMSE, mm |"
     ).format(a=ref["astar"]["steps"], aa=ref["anyangle"]["length"])
     lines = [head, "|" + "---|" * 9]
     for name, e in summary["learners"].items():
@@ -48,7 +48,7 @@ def learner_table(summary: dict[str, Any]) -> list[str]:
             f"| {_est(e['final_success_rate'], 1, 100)} "
             f"| {_est(e['greedy_success'], 0, 100, 'mean')} "
             f"| {_est(e['greedy_steps'], 1)} | {_est(e['planned_length_cells'])} "
-            f"| {_est(e['flown_length_cells'])} | {_est(e['tracking_rmse_m'], 2, 100)} |"
+            f"| {_est(e['flown_length_cells'])} | {_est(e['tracking_rmse_m'], 4, 1000)} |"
         )
     return lines
 

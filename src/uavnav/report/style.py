@@ -38,7 +38,7 @@ PAPER_LEARNERS: tuple[str, ...] = ("dqn", "dqn-er", "dqn-rs", "proposed")
 #: Label, colour and line style of the planner references.
 REFERENCES: dict[str, dict[str, str]] = {
     "astar": {"label": "A* (6-connected)", "color": "#000000", "linestyle": "--"},
-    "anyangle": {"label": "any-angle (Theta*)", "color": "#555555", "linestyle": ":"},
+    "anyangle": {"label": "any-angle", "color": "#555555", "linestyle": ":"},
 }
 
 OBSTACLE_COLOR = "#8a8a8a"
