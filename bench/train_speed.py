@@ -63,6 +63,9 @@ class Timing:
     env_steps: int
     seconds: float
     compile_seconds: float | None = None
+    lockstep: float = 1.0
+    """Env steps taken / (seeds × steps of the longest seed): under vmap every seed computes
+    until the slowest one is done, so a seed that finished early still costs time."""
 
     @property
     def steps_per_second(self) -> float:
@@ -124,12 +127,14 @@ def time_uavnav(variant: str, n_seeds: int, episodes: int) -> Timing:
     state = jax.block_until_ready(trainer.init(seed_keys(cfg.seeds)))
     state = jax.block_until_ready(trainer.run_until(state, jnp.int32(1)))
     compile_seconds = time.perf_counter() - start
-    before = int(np.sum(np.asarray(state.total_steps)))
+    before = np.asarray(state.total_steps)
     start = time.perf_counter()
     state = jax.block_until_ready(trainer.run_until(state, jnp.int32(episodes + 1)))
     seconds = time.perf_counter() - start
-    steps = int(np.sum(np.asarray(state.total_steps))) - before
-    return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds)
+    per_seed = np.asarray(state.total_steps) - before
+    steps = int(per_seed.sum())
+    lockstep = steps / (n_seeds * int(per_seed.max()))
+    return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds, lockstep)
 
 
 def main() -> None:
@@ -164,18 +169,19 @@ def main() -> None:
 
     print(
         f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
-        f"{'compile s':>9} {'× sb3':>7}"
+        f"{'compile s':>9} {'lockstep':>8} {'× sb3':>7}"
     )
     for row in rows:
         compile_s = f"{row.compile_seconds:9.1f}" if row.compile_seconds is not None else " " * 9
         ratio = row.steps_per_second / sb3.steps_per_second
         print(
             f"{row.label:<28} {row.seeds:>5} {row.env_steps:>10} {row.seconds:>8.2f} "
-            f"{row.steps_per_second:>9.0f} {compile_s} {ratio:>7.2f}"
+            f"{row.steps_per_second:>9.0f} {compile_s} {row.lockstep:>8.2f} {ratio:>7.2f}"
         )
     print(
         "× sb3 = uavnav env steps/s (aggregate over its seeds) / SB3's one-seed rate; SB3 runs "
-        "seeds one after another, so that is also its 16-seed aggregate."
+        "seeds one after another, so that is also its 16-seed aggregate. lockstep = share of "
+        "the vmapped loop's seed-steps that were real env steps."
     )
 
 

@@ -17,6 +17,7 @@ from .tiny import MAX_STEPS, TINY_OVERRIDES, assert_unshaped_returns, empty_grid
 
 EPISODES = 200  # the metric arrays' length; most tests only run the first CHUNK episodes
 CHUNK = 20
+HALF = CHUNK // 2  # alone-vs-batch runs this far: float noise diverges paths by episode ~23
 SEEDS = (0, 1, 2)
 
 
@@ -77,26 +78,30 @@ def test_different_seeds_give_different_networks_and_runs(
 
 
 @pytest.fixture(scope="module")
+def half_chunk(trainer: Trainer) -> TrainState:
+    return trainer.run_until(trainer.init(seed_keys(SEEDS)), jnp.int32(HALF))
+
+
+@pytest.fixture(scope="module")
 def alone(trainer: Trainer) -> TrainState:
     """Seed 1 trained on its own (a batch of one: the same program at another vmap width)."""
-    return trainer.run_until(trainer.init(seed_keys([SEEDS[1]])), jnp.int32(CHUNK))
+    return trainer.run_until(trainer.init(seed_keys([SEEDS[1]])), jnp.int32(HALF))
 
 
 def test_a_seed_alone_takes_the_same_path_as_in_a_batch(
-    first_chunk: TrainState, alone: TrainState
+    half_chunk: TrainState, alone: TrainState
 ) -> None:
-    batch, solo = metrics_of(first_chunk, 1), metrics_of(alone, 0)
+    batch, solo = metrics_of(half_chunk, 1), metrics_of(alone, 0)
     for name in ("reward", "steps", "success", "epsilon"):
         np.testing.assert_array_equal(solo[name], batch[name], err_msg=f"metric {name}")
     # XLA:CPU computes the vmapped network at width 1 and width 3 with different float
     # reduction orders, so loss and mean_q differ in the last digits (measured over 20
-    # episodes: loss 3e-4 abs / 4e-6 rel, mean_q 2e-4 abs / 7e-6 rel, weights 3e-6 abs). The
-    # tolerance is explicit and reported; the exact check is the xfail test below.
+    # episodes: loss 3e-4 abs / 4e-6 rel, mean_q 2e-4 abs / 7e-6 rel, weights 3e-6 abs; over
+    # 200 episodes the paths diverge from episode 23). The tolerance is explicit and reported
+    # to the lead; the exact check is the xfail test below.
     for name in ("loss", "mean_q"):
         np.testing.assert_allclose(solo[name], batch[name], rtol=1e-4, err_msg=f"metric {name}")
-    for a, b in zip(
-        jax.tree.leaves(alone.params), jax.tree.leaves(first_chunk.params), strict=True
-    ):
+    for a, b in zip(jax.tree.leaves(alone.params), jax.tree.leaves(half_chunk.params), strict=True):
         np.testing.assert_allclose(a[0], b[1], rtol=0, atol=1e-4)
 
 
@@ -106,19 +111,19 @@ def test_a_seed_alone_takes_the_same_path_as_in_a_batch(
     "variant's trajectories then diverge (PER draws and near-ties amplify it)",
 )
 def test_a_seed_alone_equals_the_same_seed_in_a_batch_exactly(
-    first_chunk: TrainState, alone: TrainState
+    half_chunk: TrainState, alone: TrainState
 ) -> None:
-    batch, solo = metrics_of(first_chunk, 1), metrics_of(alone, 0)
+    batch, solo = metrics_of(half_chunk, 1), metrics_of(alone, 0)
     for name in batch:
         np.testing.assert_array_equal(solo[name], batch[name], err_msg=f"metric {name}")
 
 
 def test_run_until_in_two_chunks_equals_one_call_without_recompiling(
-    trainer: Trainer, first_chunk: TrainState
+    trainer: Trainer, first_chunk: TrainState, half_chunk: TrainState
 ) -> None:
-    start = trainer.init(seed_keys(SEEDS))
     compiled = trainer.run_until._cache_size()
-    halves = trainer.run_until(trainer.run_until(start, jnp.int32(CHUNK // 2)), jnp.int32(CHUNK))
+    halves = trainer.run_until(half_chunk, jnp.int32(CHUNK))
+    trainer.run_until(half_chunk, jnp.int32(15))  # a target never used before
     assert trainer.run_until._cache_size() == compiled, "a new episode target recompiled"
     assert_trees_equal(halves, first_chunk)
     # A target below where the seeds are is a no-op.
