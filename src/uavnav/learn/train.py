@@ -34,7 +34,7 @@ from uavnav.learn.dqn import (
 from uavnav.learn.networks import QParams, apply_mlp, init_mlp
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
-from uavnav.mdp.observations import observe
+from uavnav.mdp.observations import observe, pad_occupancy, patch_features
 
 
 class EpisodeTotals(NamedTuple):
@@ -141,8 +141,17 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     optimizer = make_optimizer(lcfg)
     batch_size = lcfg.effective_batch
 
-    def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
-        return observe(_env_params(bank, m), position, ocfg)
+    if ocfg.kind == "patch":
+        padded = pad_occupancy(bank.occupancy, ocfg.patch_radius)
+
+        def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
+            goal = bank.goal[m]
+            return patch_features(padded, m, position, goal, grid_shape, ocfg.patch_radius)
+
+    else:
+
+        def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
+            return observe(_env_params(bank, m), position, ocfg)
 
     def init_one(key: jax.Array) -> TrainState:
         k_net, k_map, k_run = jax.random.split(key, 3)

@@ -25,11 +25,11 @@ OUTCOME_NAMES = {
 }
 
 
-def _as(cls: type, value: Any) -> Any:
+def _as(cls: type, value: Any, where: str) -> Any:
     if value is None:
         return cls()
     if isinstance(value, dict):
-        return from_dict(cls, value)
+        return from_dict(cls, value, where)
     return value
 
 
@@ -48,8 +48,8 @@ class Grid3DEnv(gym.Env):
         from uavnav.maps import load_map
 
         self.grid = map if isinstance(map, GridMap) else load_map(map)
-        self.mdp_config: core.MDPConfig = _as(core.MDPConfig, mdp)
-        self.obs_config: ObservationConfig = _as(ObservationConfig, observation)
+        self.mdp_config: core.MDPConfig = _as(core.MDPConfig, mdp, "mdp")
+        self.obs_config: ObservationConfig = _as(ObservationConfig, observation, "observation")
         self.params = core.env_params(self.grid)
         size = self.obs_config.size(self.grid.shape)
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (size,), np.float32)

@@ -58,8 +58,27 @@ def observe(params: EnvParams, position: jax.Array, cfg: ObservationConfig) -> j
         flat = (position[0] * shape[1] + position[1]) * shape[2] + position[2]
         return jax.nn.one_hot(flat, shape[0] * shape[1] * shape[2], dtype=jnp.float32)
     k = cfg.patch_radius
-    padded = jnp.pad(params.occupancy, k, constant_values=True)
+    padded = pad_occupancy(params.occupancy[None], k)
+    return patch_features(padded, jnp.int32(0), position, params.goal, shape, k)
+
+
+def pad_occupancy(occupancy: jax.Array, k: int) -> jax.Array:
+    """Occupancy (M, R, C, A) of a bank of maps padded by k occupied cells on every side, so a
+    patch is one ``dynamic_slice`` (done once per bank, not once per step)."""
+    return jnp.pad(occupancy, ((0, 0), (k, k), (k, k), (k, k)), constant_values=True)
+
+
+def patch_features(
+    padded: jax.Array,
+    map_index: jax.Array,
+    position: jax.Array,
+    goal: jax.Array,
+    shape: tuple[int, ...],
+    k: int,
+) -> jax.Array:
+    """The "patch" observation from a padded bank (see :func:`pad_occupancy`)."""
     side = 2 * k + 1
-    patch = jax.lax.dynamic_slice(padded, (position[0], position[1], position[2]), (side,) * 3)
-    to_goal = (params.goal - position).astype(jnp.float32) / jnp.max(dims)
+    start = (map_index, position[0], position[1], position[2])
+    patch = jax.lax.dynamic_slice(padded, start, (1, side, side, side))
+    to_goal = (goal - position).astype(jnp.float32) / max(shape)
     return jnp.concatenate([patch.reshape(-1).astype(jnp.float32), to_goal])
