@@ -23,6 +23,8 @@ def transition(i: int) -> rb.Transition:
         done=jnp.bool_(i % 2),
         goal=jnp.bool_(False),
         map_index=jnp.int32(0),
+        next_valid=jnp.ones((6,), jnp.bool_),
+        next_distance=jnp.full((6,), float(i), jnp.float32),
     )
 
 

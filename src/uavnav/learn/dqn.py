@@ -16,7 +16,7 @@ import jax.numpy as jnp
 
 from uavnav.learn.config import LearnerConfig
 from uavnav.learn.networks import QParams, apply_mlp, weight_l2
-from uavnav.learn.tiebreak import tiebreak_action
+from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance
 from uavnav.mdp.core import MOVES_JAX
 
 
@@ -43,14 +43,31 @@ def neighbours(
     return target, inside & ~blocked
 
 
+def neighbour_geometry(
+    bank: MapBank, map_index: jax.Array, position: jax.Array
+) -> tuple[jax.Array, jax.Array]:
+    """What the tie-break needs at ``position``: validity (6,) and goal distance (6,)."""
+    cells, valid = neighbours(bank, map_index, position)
+    return valid, goal_distances(cells, bank.goal[map_index])
+
+
+def greedy_from_geometry(
+    q: jax.Array, valid: jax.Array, distance: jax.Array, cfg: LearnerConfig
+) -> jax.Array:
+    """Argmax, or the tie-break on precomputed geometry when the learner uses it."""
+    if not cfg.tiebreak:
+        return jnp.argmax(q).astype(jnp.int32)
+    return tiebreak_by_distance(q, valid, distance, cfg.tiebreak_delta)
+
+
 def greedy_action(
     q: jax.Array, bank: MapBank, map_index: jax.Array, position: jax.Array, cfg: LearnerConfig
 ) -> jax.Array:
     """The learner's greedy choice for Q-values ``q`` (6,) at ``position``."""
     if not cfg.tiebreak:
         return jnp.argmax(q).astype(jnp.int32)
-    cells, valid = neighbours(bank, map_index, position)
-    return tiebreak_action(q, cells, valid, bank.goal[map_index], cfg.tiebreak_delta)
+    valid, distance = neighbour_geometry(bank, map_index, position)
+    return greedy_from_geometry(q, valid, distance, cfg)
 
 
 def shaping_potential(position: jax.Array, goal: jax.Array, scale: float) -> jax.Array:
@@ -76,12 +93,20 @@ def td_targets(
     map_index: jax.Array,
     bank: MapBank,
     cfg: LearnerConfig,
+    next_geometry: tuple[jax.Array, jax.Array] | None = None,
 ) -> jax.Array:
-    """Bellman targets (B,) with the next action chosen by argmax or by the tie-break."""
+    """Bellman targets (B,) with the next action chosen by argmax or by the tie-break.
+
+    ``next_geometry`` (validity (B, 6), goal distance (B, 6)) of the next states, when stored
+    with the transitions, saves looking them up in the map bank.
+    """
     q_next = apply_mlp(target_params, next_obs)  # (B, 6)
-    act = jax.vmap(lambda q, m, p: greedy_action(q, bank, m, p, cfg))(
-        q_next, map_index, next_position
-    )
+    if next_geometry is None:
+        act = jax.vmap(lambda q, m, p: greedy_action(q, bank, m, p, cfg))(
+            q_next, map_index, next_position
+        )
+    else:
+        act = jax.vmap(lambda q, v, d: greedy_from_geometry(q, v, d, cfg))(q_next, *next_geometry)
     v_next = jnp.take_along_axis(q_next, act[:, None], axis=1)[:, 0]
     return reward + cfg.gamma * (1.0 - done.astype(jnp.float32)) * v_next
 

@@ -45,6 +45,11 @@ class Transition(NamedTuple):
     """bool () the step reached the goal (for high-reward emphasis)."""
     map_index: jax.Array
     """int32 () which map of the bank the step happened on."""
+    next_valid: jax.Array
+    """bool (6,) which actions from ``next_position`` stay on the grid and out of obstacles."""
+    next_distance: jax.Array
+    """float32 (6,) distance to the goal of each action's cell from ``next_position``; with
+    ``next_valid`` all the tie-break needs, stored so TD targets need no map look-ups."""
 
 
 class ReplayState(NamedTuple):

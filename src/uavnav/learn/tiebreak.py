@@ -23,8 +23,19 @@ def tiebreak_action(
     delta: float | jax.Array,
 ) -> jax.Array:
     """Action index for Q-values ``q`` (6,), next cells (6, 3), validity (6,) and goal (3,)."""
+    return tiebreak_by_distance(q, valid, goal_distances(next_cells, goal), delta)
+
+
+def goal_distances(next_cells: jax.Array, goal: jax.Array) -> jax.Array:
+    """Euclidean distance (..., 6) from each action's next cell (..., 6, 3) to the goal."""
+    return jnp.linalg.norm((next_cells - goal[..., None, :]).astype(jnp.float32), axis=-1)
+
+
+def tiebreak_by_distance(
+    q: jax.Array, valid: jax.Array, distance: jax.Array, delta: float | jax.Array
+) -> jax.Array:
+    """The rule on precomputed geometry: validity (6,) and goal distance (6,) of each action."""
     near = q >= jnp.max(q) - delta
     candidates = near & valid
-    distance = jnp.linalg.norm((next_cells - goal).astype(jnp.float32), axis=-1)
     best = jnp.argmin(jnp.where(candidates, distance, jnp.inf))
     return jnp.where(jnp.any(candidates), best, jnp.argmax(q)).astype(jnp.int32)

@@ -26,8 +26,9 @@ from uavnav.learn.config import LearnerConfig, TrainConfig
 from uavnav.learn.dqn import (
     MapBank,
     epsilon_at,
-    greedy_action,
+    greedy_from_geometry,
     loss_fn,
+    neighbour_geometry,
     shaping_potential,
     td_targets,
 )
@@ -168,6 +169,8 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             done=jnp.bool_(False),
             goal=jnp.bool_(False),
             map_index=jnp.int32(0),
+            next_valid=jnp.zeros((6,), jnp.bool_),
+            next_distance=jnp.zeros((6,), jnp.float32),
         )
         replay = None if lcfg.replay == "none" else rb.init(example, lcfg.buffer_size)
         nan = jnp.full((episodes,), jnp.nan, jnp.float32)
@@ -201,7 +204,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         action = jnp.where(
             explore,
             jnp.minimum((u[1] * 6).astype(jnp.int32), 5),
-            greedy_action(q, bank, m, position, lcfg),
+            greedy_from_geometry(q, *neighbour_geometry(bank, m, position), lcfg),
         ).astype(jnp.int32)
 
         res = core.step(envp, ts.env, action, mcfg)
@@ -214,6 +217,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
                 res.terminated, 0.0, shaping_potential(next_position, goal, lcfg.shaping_scale)
             )
             learn_reward = learn_reward + lcfg.gamma * phi_next - phi
+        next_valid, next_distance = neighbour_geometry(bank, m, next_position)
         item = rb.Transition(
             obs=obs,
             position=position,
@@ -224,6 +228,8 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             done=res.terminated,
             goal=res.outcome == core.OUTCOME_GOAL,
             map_index=m,
+            next_valid=next_valid,
+            next_distance=next_distance,
         )
 
         # -- learn -------------------------------------------------------------------------
@@ -255,6 +261,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             data.map_index,
             bank,
             lcfg,
+            (data.next_valid, data.next_distance),
         )
         (_, info), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             ts.params, ts.target_params, data.obs, data.action, targets, weight, lcfg
