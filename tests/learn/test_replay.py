@@ -150,6 +150,10 @@ def test_block_sums_equal_slot_sums_after_many_changes() -> None:
     np.testing.assert_array_equal(
         state.block_sum, jnp.sum(state.priority.reshape(-1, block), axis=1)
     )
+    # The level above: each group's sum is exactly the sum of its blocks.
+    np.testing.assert_array_equal(
+        state.group_sum, jnp.sum(state.block_sum.reshape(-1, block), axis=1)
+    )
 
 
 def test_ring_buffer_wraps_and_inactive_insert_is_a_no_op() -> None:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 from uavnav.errors import ConfigError
-from uavnav.learn.replay import block_size
+from uavnav.learn.replay import group_size
 from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
 
@@ -46,7 +46,8 @@ class LearnerConfig:
     batch_size: int = 64
     """Transitions per update (1 when replay is "none")."""
     buffer_size: int = 16384
-    """Replay capacity; a multiple of its priority block (power of two nearest √N) (assumed)."""
+    """Replay capacity; a multiple of its priority group (block², block = 2^⌈log₂N / 3⌉);
+    assumed."""
     learning_starts: int = 256
     """Environment steps before the first update (assumed)."""
     train_every: int = 1
@@ -106,8 +107,8 @@ class LearnerConfig:
                 "learner.epsilon_end ≤ learner.epsilon_start must both lie in [0, 1], got "
                 f"{self.epsilon_end} and {self.epsilon_start}"
             )
-        if self.buffer_size % block_size(self.buffer_size):
-            raise bad("buffer_size", f"a multiple of {block_size(self.buffer_size)}, e.g. 16384")
+        if self.buffer_size % group_size(self.buffer_size):
+            raise bad("buffer_size", f"a multiple of {group_size(self.buffer_size)}, e.g. 16384")
         if self.replay != "none" and self.batch_size > self.buffer_size:
             raise bad("batch_size", f"≤ buffer_size ({self.buffer_size})")
 

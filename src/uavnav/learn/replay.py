@@ -8,11 +8,14 @@ Prioritized replay (Schaul et al. 2016, proportional variant): transition i has 
 ``w_i = (N·P(i))^(−β)`` are normalised by their maximum over the batch; new transitions enter at
 the largest priority seen so far.
 
-Instead of a sum-tree (log N sequential scatters, slow inside XLA), priorities are kept in
-``n_blocks`` blocks of ``block`` slots with exact per-block sums. A draw searches the block sums
-(√N work), then one block (√N work). Block sums are recomputed from the block's slots on every
-change, so there is no floating-point drift. Sampling is stratified: the j-th draw of a batch of
-B falls in the j-th of B equal slices of the total priority mass.
+Instead of a binary sum-tree (log₂ N dependent gathers and scatters, slow inside XLA), the
+priorities sit in a three-level tree of wide nodes: blocks of ``block`` slots, groups of
+``block`` blocks, with exact sums per block and per group (``block`` ≈ ∛N, so each level holds
+about ∛N children). A draw descends group → block → slot, each step a prefix sum over ∛N values
+written as one masked sum (XLA:CPU's cumulative sums are several times slower at these sizes).
+Sums are recomputed from the children on every change, so there is no floating-point drift.
+Sampling is stratified: the j-th draw of a batch of B falls in the j-th of B equal slices of the
+total priority mass.
 """
 
 from __future__ import annotations
@@ -64,6 +67,8 @@ class ReplayState(NamedTuple):
     """float32 (N,) p_i = (|δ|+ε)^α; 0 for empty slots."""
     block_sum: jax.Array
     """float32 (N // block,) exact sums of ``priority`` per block."""
+    group_sum: jax.Array
+    """float32 (N // block²,) exact sums of ``block_sum`` per group of ``block`` blocks."""
     max_priority: jax.Array
     """float32 () largest priority seen (new transitions enter with it)."""
 
@@ -79,8 +84,13 @@ class Batch(NamedTuple):
 
 
 def block_size(capacity: int) -> int:
-    """Slots per priority block: the power of two nearest √capacity."""
-    return 2 ** round(math.log2(math.sqrt(capacity)))
+    """Slots per priority block (and blocks per group): the power of two at or above ∛capacity."""
+    return 2 ** max(1, math.ceil(math.log2(capacity) / 3))
+
+
+def group_size(capacity: int) -> int:
+    """Slots per group; the capacity must be a multiple of it."""
+    return block_size(capacity) ** 2
 
 
 def init(example: Transition, capacity: int) -> ReplayState:
@@ -90,22 +100,48 @@ def init(example: Transition, capacity: int) -> ReplayState:
         lambda x: jnp.zeros((capacity, *jnp.shape(x)), jnp.asarray(x).dtype), example
     )
     n_blocks = capacity // block_size(capacity)
+    n_groups = capacity // group_size(capacity)
     return ReplayState(
         data=data,
         size=jnp.int32(0),
         pointer=jnp.int32(0),
         priority=jnp.zeros((capacity,), jnp.float32),
         block_sum=jnp.zeros((n_blocks,), jnp.float32),
+        group_sum=jnp.zeros((n_groups,), jnp.float32),
         max_priority=jnp.float32(1.0),
     )
 
 
-def _refresh_blocks(priority: jax.Array, block_sum: jax.Array, slots: jax.Array) -> jax.Array:
-    """Recompute the sums of the blocks holding ``slots`` (any shape) from their slots."""
-    block = priority.shape[0] // block_sum.shape[0]
+def _refresh_sums(state: ReplayState, priority: jax.Array, slots: jax.Array) -> ReplayState:
+    """``state`` with ``priority`` and the sums of the blocks and groups holding ``slots``
+    recomputed from their children."""
+    n_blocks, n_groups = state.block_sum.shape[0], state.group_sum.shape[0]
+    block, per_group = priority.shape[0] // n_blocks, n_blocks // n_groups
     blocks = (slots // block).reshape(-1)
-    sums = priority.reshape(block_sum.shape[0], block)[blocks].sum(axis=-1)
-    return block_sum.at[blocks].set(sums)
+    block_sum = state.block_sum.at[blocks].set(priority.reshape(n_blocks, block)[blocks].sum(-1))
+    groups = blocks // per_group
+    group_sum = state.group_sum.at[groups].set(
+        block_sum.reshape(n_groups, per_group)[groups].sum(-1)
+    )
+    return state._replace(priority=priority, block_sum=block_sum, group_sum=group_sum)
+
+
+def _prefix(x: jax.Array) -> jax.Array:
+    """Inclusive prefix sums along the last axis (a masked sum: fast for ∛N-wide nodes)."""
+    n = x.shape[-1]
+    upper = jnp.arange(n)[:, None] <= jnp.arange(n)[None, :]
+    return jnp.sum(x[..., :, None] * upper, axis=-2)
+
+
+def _descend(children: jax.Array, u: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """For each row of child masses (B, n) and target mass u (B,): the child holding u, and u
+    measured from that child's start. Empty children (mass 0) sit at the end of a node and are
+    never chosen, even when rounding puts u at the very end."""
+    cum = _prefix(children)
+    k = jnp.sum(cum <= u[:, None], axis=1)
+    k = jnp.clip(k, 0, jnp.maximum(jnp.sum(children > 0, axis=1) - 1, 0))
+    before = jnp.take_along_axis(cum - children, k[:, None], axis=1)[:, 0]
+    return k.astype(jnp.int32), u - before
 
 
 def insert(state: ReplayState, item: Transition, active: jax.Array | bool = True) -> ReplayState:
@@ -118,13 +154,12 @@ def insert(state: ReplayState, item: Transition, active: jax.Array | bool = True
     new_p = jnp.where(active, state.max_priority, state.priority[slot])
     priority = state.priority.at[slot].set(new_p)
     step = jnp.asarray(active, jnp.int32)
-    return state._replace(
+    state = state._replace(
         data=data,
         size=jnp.minimum(state.size + step, capacity),
         pointer=(state.pointer + step) % capacity,
-        priority=priority,
-        block_sum=_refresh_blocks(priority, state.block_sum, slot[None]),
     )
+    return _refresh_sums(state, priority, slot[None])
 
 
 def sample_uniform(state: ReplayState, key: jax.Array, batch_size: int) -> Batch:
@@ -142,7 +177,7 @@ def sample_uniform_from(state: ReplayState, u: jax.Array) -> Batch:
 
 def probabilities(state: ReplayState) -> jax.Array:
     """P(i) = p_i / Σ p for every slot (zeros for empty slots)."""
-    return state.priority / jnp.sum(state.block_sum)
+    return state.priority / jnp.sum(state.group_sum)
 
 
 def sample_prioritized(
@@ -156,19 +191,16 @@ def sample_prioritized_from(state: ReplayState, u: jax.Array, beta: jax.Array | 
     """Prioritized draw driven by given uniforms ``u`` (B,): draw j lands in the j-th of B equal
     slices of the priority mass, at relative position ``u[j]`` inside it."""
     batch_size = u.shape[0]
-    n_blocks = state.block_sum.shape[0]
-    block = state.priority.shape[0] // n_blocks
-    total = jnp.sum(state.block_sum)
-    u = (jnp.arange(batch_size) + u) / batch_size * total
-    cum_blocks = jnp.cumsum(state.block_sum)
-    last_block = jnp.maximum(state.size - 1, 0) // block
-    blk = jnp.minimum(jnp.sum(cum_blocks[None, :] <= u[:, None], axis=1), last_block)
-    residual = u - (cum_blocks[blk] - state.block_sum[blk])
-    inside = state.priority.reshape(n_blocks, block)[blk]  # (B, block)
-    cum_inside = jnp.cumsum(inside, axis=1)
-    filled = jnp.sum(inside > 0, axis=1)  # empty slots sit at the end of a block
-    offset = jnp.minimum(jnp.sum(cum_inside <= residual[:, None], axis=1), filled - 1)
-    index = (blk * block + jnp.maximum(offset, 0)).astype(jnp.int32)
+    n_blocks, n_groups = state.block_sum.shape[0], state.group_sum.shape[0]
+    block, per_group = state.priority.shape[0] // n_blocks, n_blocks // n_groups
+    total = jnp.sum(state.group_sum)
+    mass = (jnp.arange(batch_size) + u) / batch_size * total
+    group, mass = _descend(jnp.broadcast_to(state.group_sum, (batch_size, n_groups)), mass)
+    blocks = state.block_sum.reshape(n_groups, per_group)[group]
+    sub, mass = _descend(blocks, mass)
+    blk = group * per_group + sub
+    offset, _ = _descend(state.priority.reshape(n_blocks, block)[blk], mass)
+    index = (blk * block + offset).astype(jnp.int32)
     prob = state.priority[index] / total
     weight = (jnp.maximum(state.size, 1) * prob) ** (-beta)
     weight = weight / jnp.max(weight)
@@ -192,10 +224,8 @@ def update_priorities(
     """
     new = (jnp.abs(td_error) + eps + bonus) ** alpha
     new = jnp.where(active, new, state.priority[index])
-    priority = state.priority.at[index].set(new)
+    state = _refresh_sums(state, state.priority.at[index].set(new), index)
     return state._replace(
-        priority=priority,
-        block_sum=_refresh_blocks(priority, state.block_sum, index),
         max_priority=jnp.where(
             active, jnp.maximum(state.max_priority, jnp.max(new)), state.max_priority
         ),
