@@ -31,7 +31,11 @@ def test_defaults_are_patch_and_the_proposed_switches() -> None:
         assert getattr(cfg.train.learner, key) == value
     assert cfg.maps.shape == (20, 20, 10) and cfg.maps.density == 0.2
     assert cfg.maps.min_distance_fraction > 0
-    assert cfg.map_seeds == range(0, 512)
+    assert cfg.map_seeds == range(0, 2048)
+    # The measured generalist settings sit on top of the preset's switches.
+    assert cfg.train.observation.patch_radius == 1
+    assert cfg.train.learner.reward_shaping is True
+    assert cfg.train.learner.hidden == (128, 128)
 
 
 def test_variant_switches_then_explicit_overrides() -> None:

@@ -15,12 +15,19 @@ Held-out evaluation runs the greedy policy (with the tie-break where the learner
 maps and all trained seeds at once: the maps are stacked into one bank and a rollout is one
 ``lax.scan`` of ``max_steps`` steps under ``vmap`` over seeds and maps.
 
-Measured (2-core shared CPU, one seed, 512 training maps 20×20×10 at 20 %, variant proposed with
-patch_radius=1, reward_shaping=true, shaping_scale=2, train_every=2, hidden [128, 128],
-learning_rate 5e-4, epsilon_decay 0.002, learning_starts 1000, 3000 episodes, 115 s): on 100
-held-out maps greedy success 84 %, collisions 0 %, timeouts 16 %; over the successes steps / A*
-mean 1.012, median 1.0, max 1.3. With the plain proposed switches (no shaping, patch_radius 2,
-4000 episodes) success was 1 % (98 % timeouts). The issue's goal (≥ 90 %) is not reached yet.
+Measured (2-core CPU shared with another run, one seed, maps 20×20×10 at 20 %, greedy policy on
+100 held-out maps):
+
+- the defaults of :func:`generalist_config` (proposed switches plus GENERALIST_LEARNER, patch
+  radius 1, 2048 training maps, 12 000 episodes; 202 s, 324 k steps): success 85 %, collisions
+  0 %, timeouts 15 %; over the successes steps / A* mean 1.009, median 1.0, max 1.10;
+- the same with 512 maps and learning rate 5e-4: success 83 %;
+- 3000 episodes, 512 maps, learning rate 5e-4, ε decay 0.002: success 84 %;
+- the plain proposed switches (no shaping, patch radius 2, 4000 episodes): success 1 %
+  (98 % timeouts).
+
+Every failure was a timeout: the memoryless greedy policy cycles in a dead end. The issue's goal
+(≥ 90 % success) is not reached yet.
 """
 
 from __future__ import annotations
@@ -126,13 +133,30 @@ def generalist_config(
     if variant not in VARIANTS:
         raise ConfigError(f"unknown variant {variant!r}; available: {sorted(VARIANTS)}")
     base = {
+        "train_maps": 2048,
         "train": {
             "variant": variant,
-            "observation": {"kind": "patch"},
-            "learner": dict(VARIANTS[variant]),
-        }
+            "episodes": 12000,
+            "checkpoint_every": 2000,
+            "observation": {"kind": "patch", "patch_radius": 1},
+            "learner": {**GENERALIST_LEARNER, **VARIANTS[variant]},
+        },
     }
     return from_dict(GeneralistConfig, merge(base, data))
+
+
+#: Learner values of the generalist that differ from the one-map defaults (assumed; chosen by
+#: measurement, see the module docstring): shaping towards the goal, a wider network, updates
+#: every second step, slower ε decay for the longer run.
+GENERALIST_LEARNER: dict[str, Any] = {
+    "reward_shaping": True,
+    "shaping_scale": 2.0,
+    "train_every": 2,
+    "hidden": [128, 128],
+    "learning_rate": 2e-4,
+    "epsilon_decay": 0.0005,
+    "learning_starts": 1000,
+}
 
 
 # -- training ---------------------------------------------------------------------------------
