@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uavnav.errors import ConfigError
+from uavnav.export.qgc import GeoOrigin
 from uavnav.flight.controller import ControllerGains
 from uavnav.flight.flatness import FlightLimits, feasibility
 from uavnav.flight.quadrotor import AIRFRAMES, airframe_by_name
@@ -54,13 +55,9 @@ class FlightConfig:
     """SE(3) controller gains."""
     limits: FlightLimits = field(default_factory=FlightLimits)
     """Feasibility bounds the trajectory is slowed down to meet."""
-    export_latitude_deg: float = 47.3977
-    """Latitude of the map's metric origin for QGroundControl exports (deg); assumed (PX4 SITL
-    home, Zurich)."""
-    export_longitude_deg: float = 8.5456
-    """Longitude of the map's metric origin for exports (deg); assumed."""
-    export_altitude_m: float = 488.0
-    """Ellipsoidal height of the map's metric origin for exports (m); assumed."""
+    export_origin: GeoOrigin = field(default_factory=GeoOrigin)
+    """Where the map's metric origin lies on Earth for QGroundControl exports (WGS84); assumed
+    (PX4's simulation home, Zurich). Checked when the config is built, before any flight."""
     export_rate_hz: float = 100.0
     """Sampling rate of the exported trajectory CSV (Hz)."""
 
@@ -272,14 +269,12 @@ def write_exports(flight: Flight, folder: str | Path, config: FlightConfig) -> l
     of one flight into ``folder``; the map's metric origin is put at the configured lat/lon/alt."""
     from uavnav.export.crazyswarm import write_crazyswarm_csv
     from uavnav.export.csv import write_trajectory_csv
-    from uavnav.export.qgc import GeoOrigin, write_qgc_plan, write_qgc_wpl
+    from uavnav.export.qgc import write_qgc_plan, write_qgc_wpl
 
     folder = Path(folder)
     stem = _stem(flight.record)
     traj = flight.trajectory
-    origin = GeoOrigin(
-        config.export_latitude_deg, config.export_longitude_deg, config.export_altitude_m
-    )
+    origin = config.export_origin
     points = np.asarray(traj.waypoints, dtype=float)
     return [
         write_trajectory_csv(traj, folder / f"{stem}_trajectory.csv", config.export_rate_hz),
