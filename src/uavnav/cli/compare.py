@@ -9,14 +9,20 @@ from uavnav.maps import load_map
 
 def compare(
     map_spec: str = typer.Argument("paper", metavar="MAP", help="Preset name or map file."),
-    seeds: int = typer.Option(3, "--seeds", "-k", help="Seeds 0..K-1, shared by every learner."),
-    episodes: int = typer.Option(1500, "--episodes", "-n", help="Training episodes per seed."),
+    seeds: int | None = typer.Option(
+        None, "--seeds", "-k", help="Seeds 0..K-1, shared by every learner [default: 3]."
+    ),
+    episodes: int | None = typer.Option(
+        None, "--episodes", "-n", help="Training episodes per seed [default: 1500]."
+    ),
     out: str = typer.Option("runs/compare", "--out", "-o", help="Run folder to write."),
     ablations: bool = typer.Option(
         False, "--ablations", help="Also run proposed without PER, without L2, without tie-break."
     ),
-    variants: str = typer.Option(
-        "dqn,dqn-er,dqn-rs,proposed", "--variants", help="Comma-separated learners to compare."
+    variants: str | None = typer.Option(
+        None,
+        "--variants",
+        help="Comma-separated learners to compare [default: dqn,dqn-er,dqn-rs,proposed].",
     ),
     config: str | None = typer.Option(None, "--config", "-c", help="YAML file of config values."),
     set_: list[str] = typer.Option(
@@ -29,19 +35,22 @@ def compare(
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
     from uavnav.compare import CompareConfig
     from uavnav.compare import compare as run_compare
-    from uavnav.config import load_config
+    from uavnav.config import load_config, merged_into
     from uavnav.errors import ConfigError
 
-    if seeds < 1:
+    if seeds is not None and seeds < 1:
         raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
-    names = [v.strip() for v in variants.split(",") if v.strip()]
-    base = {
-        "episodes": episodes,
-        "seeds": list(range(seeds)),
-        "variants": names,
-        "ablations": ablations,
-    }
-    cfg = load_config(CompareConfig, config, set_, base=base)
+    # Defaults ← --config ← --set ← the flags given on this command line.
+    given: dict[str, object] = {}
+    if seeds is not None:
+        given["seeds"] = list(range(seeds))
+    if episodes is not None:
+        given["episodes"] = episodes
+    if variants is not None:
+        given["variants"] = [v.strip() for v in variants.split(",") if v.strip()]
+    if ablations:
+        given["ablations"] = True
+    cfg = merged_into(load_config(CompareConfig, config, set_), given)
     grid = load_map(map_spec)
     folder = run_compare(grid, cfg, out, resume=resume, force=force, progress=progress)
     typer.echo(f"wrote {folder}/report.md, {folder}/report.html, figures in {folder}/figures")

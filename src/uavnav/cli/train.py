@@ -15,8 +15,12 @@ def train(
     variant: str = typer.Option(
         "proposed", "--variant", "-v", help=f"Learner preset: {', '.join(VARIANTS)}."
     ),
-    seeds: int = typer.Option(1, "--seeds", "-k", help="Number of seeds (0..K-1), run under vmap."),
-    episodes: int = typer.Option(1500, "--episodes", "-n", help="Episodes per seed."),
+    seeds: int | None = typer.Option(
+        None, "--seeds", "-k", help="Number of seeds (0..K-1), run under vmap [default: 1]."
+    ),
+    episodes: int | None = typer.Option(
+        None, "--episodes", "-n", help="Episodes per seed [default: 1500]."
+    ),
     out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
     config: str | None = typer.Option(None, "--config", "-c", help="YAML file of config values."),
     set_: list[str] = typer.Option(
@@ -30,9 +34,15 @@ def train(
     from uavnav.errors import ConfigError
     from uavnav.learn.experiment import train_run
 
-    if seeds < 1:
+    if seeds is not None and seeds < 1:
         raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
-    cfg = train_config(variant, config, set_, episodes=episodes, seeds=list(range(seeds)))
+    # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line.
+    given: dict[str, object] = {}
+    if seeds is not None:
+        given["seeds"] = list(range(seeds))
+    if episodes is not None:
+        given["episodes"] = episodes
+    cfg = train_config(variant, config, set_, **given)
     grid = load_map(map_spec)
     result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)
     summary = {
