@@ -55,6 +55,8 @@ class CompareConfig:
     """Values shared by all learners; each variant's switches are applied on top."""
     flight: FlightConfig = field(default_factory=FlightConfig)
     """Trajectory generation and simulated flight of the greedy paths."""
+    generalist_maps: int = 100
+    """Held-out maps a generalist checkpoint (--generalist) is evaluated on."""
 
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
@@ -64,6 +66,8 @@ class CompareConfig:
             raise ConfigError("variants must name at least one learner")
         if not self.seeds:
             raise ConfigError("seeds must list at least one seed (--seeds K with K ≥ 1)")
+        if self.generalist_maps < 1:
+            raise ConfigError(f"generalist_maps must be ≥ 1, got {self.generalist_maps}")
         if self.episodes < MIN_EPISODES:
             raise ConfigError(
                 f"episodes must be ≥ {MIN_EPISODES} to evaluate a learner, got {self.episodes}"
@@ -125,13 +129,23 @@ def compare(
     force: bool = False,
     progress: bool = True,
     report: bool = True,
+    generalist: str | Path | None = None,
 ) -> Path:
-    """Run the whole comparison into ``out``; returns the run folder."""
+    """Run the whole comparison into ``out``; returns the run folder.
+
+    With ``generalist`` (a ``uavnav train-generalist`` folder), its policy is also evaluated on
+    held-out random maps beside this run's one-map ``proposed`` policy (the paper's coordinate
+    encoding) and A*, into ``generalist.json`` / ``generalist.png``, which the report shows.
+    """
     import json
 
     from uavnav.learn.experiment import train_run
 
     grid.require_reachable()
+    if generalist is not None:
+        from uavnav.learn.generalize import load_policy
+
+        load_policy(generalist)  # refuse a bad checkpoint before any training
     out = Path(out)
     resumed = open_run_folder(
         out,
@@ -158,6 +172,13 @@ def compare(
                 grid, config.train_config(variant), folder, resume=again, progress=progress
             ).evaluation
         write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
+    if generalist is not None:
+        from uavnav.learn.generalize import evaluate_checkpoint, write_evaluation
+
+        one_map = out / "train" / "proposed"
+        baseline = one_map if (one_map / "eval.json").is_file() else None
+        result = evaluate_checkpoint(generalist, None, config.generalist_maps, baseline=baseline)
+        write_evaluation(result, out / "generalist.json")
     if report:
         from uavnav.report.report import build_report
 

@@ -28,6 +28,11 @@ def compare(
     set_: list[str] = typer.Option(
         [], "--set", help="Override a config field, e.g. --set learner.gamma=0.95 (repeatable)."
     ),
+    generalist: str | None = typer.Option(
+        None,
+        "--generalist",
+        help="A train-generalist folder: evaluate it on held-out maps and add it to the report.",
+    ),
     resume: bool = typer.Option(False, "--resume", help="Continue the interrupted run in --out."),
     force: bool = typer.Option(False, "--force", help="Overwrite an existing run in --out."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress bars."),
@@ -52,5 +57,7 @@ def compare(
         given["ablations"] = True
     cfg = merged_into(load_config(CompareConfig, config, set_), given)
     grid = load_map(map_spec)
-    folder = run_compare(grid, cfg, out, resume=resume, force=force, progress=progress)
+    folder = run_compare(
+        grid, cfg, out, resume=resume, force=force, progress=progress, generalist=generalist
+    )
     typer.echo(f"wrote {folder}/report.md, {folder}/report.html, figures in {folder}/figures")

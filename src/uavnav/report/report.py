@@ -74,6 +74,39 @@ def improvement_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
+def generalisation_section(root: Path) -> list[str]:
+    """Held-out-map results of a generalist checkpoint (``generalist.json``), when present."""
+    path = root / "generalist.json"
+    if not path.is_file():
+        return []
+    result = json.loads(path.read_text())
+    lines = [
+        "## Generalisation to maps never seen in training",
+        "",
+        f"Greedy policies on {result['policies'][0]['summary']['episodes']} held-out random "
+        "maps (seeds disjoint from training). Steps / A* is over the successful episodes.",
+        "",
+        "| policy | success % | collisions % | timeouts % | steps / A* mean | median | max |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for policy in result["policies"]:
+        s = policy["summary"]
+        r = s.get("ratio") or {}
+
+        def fmt(v: Any) -> str:
+            return "n/a" if v is None else f"{v:.3f}"
+
+        lines.append(
+            f"| {policy['label']} | {100 * s['success_rate']:.0f} | "
+            f"{100 * s['collision_rate']:.0f} | {100 * s['timeout_rate']:.0f} | "
+            f"{fmt(r.get('mean'))} | {fmt(r.get('median'))} | {fmt(r.get('max'))} |"
+        )
+    lines.append("")
+    if (root / "generalist.png").is_file():
+        lines += ["![generalist](generalist.png)", ""]
+    return lines
+
+
 def render_markdown(
     run: RunData, summary: dict[str, Any], figures: list[Path], animation: list[Path]
 ) -> str:
@@ -120,7 +153,9 @@ def render_markdown(
     for path in animation:
         rel = path.relative_to(run.root).as_posix()
         out += [f"Animation: [{rel}]({rel})" if path.suffix == ".mp4" else f"![flight]({rel})", ""]
-    out += ["Interactive 3D viewer: [viewer.html](viewer.html)", "", "## Definitions", ""]
+    out += ["Interactive 3D viewer: [viewer.html](viewer.html)", ""]
+    out += generalisation_section(run.root)
+    out += ["## Definitions", ""]
     out += [f"- `{k}`: {v}" for k, v in DEFINITIONS.items()]
     out += [
         "",
