@@ -25,12 +25,13 @@ from uavnav.io import write_json, write_text
 from uavnav.learn.checkpoint import load_state, save_state
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.evaluate import greedy_rollout, policy_field
-from uavnav.learn.train import TrainState, make_train, map_bank, seed_keys
+from uavnav.learn.train import Trainer, TrainState, make_train, map_bank, seed_keys
 from uavnav.maps.grid import GridMap
 from uavnav.runs import METRIC_COLUMNS, open_run_folder
 
 ROLLING_WINDOW = 100
-PROGRESS_CHUNK = 50
+#: Loop iterations (one environment step of every seed) between progress updates/checkpoints.
+CHUNK_ITERATIONS = 2000
 
 
 def rolling_success(success: np.ndarray, window: int = ROLLING_WINDOW) -> np.ndarray:
@@ -139,6 +140,68 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
     }
 
 
+def run_chunks(
+    trainer: Trainer,
+    ckpt: Path | None,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+    label: str | None = None,
+) -> tuple[TrainState, float, int]:
+    """Train every seed to the config's episode count in chunks of loop iterations.
+
+    Seeds run at their own pace (only the last seeds' tail waits), a checkpoint is written to
+    ``ckpt`` every ``checkpoint_every`` episodes of the slowest seed and at the end, and
+    ``resume`` starts from that checkpoint. A chunk boundary never changes a seed's run, so a
+    resumed run ends exactly where an uninterrupted one would. ``stop_after`` ends early (with
+    a checkpoint) by raising KeyboardInterrupt, as a crash would. Returns the final state, the
+    seconds spent and the environment steps taken.
+    """
+    config = trainer.config
+    state = trainer.init(seed_keys(config.seeds))
+    if resume and ckpt is not None and ckpt.is_file():
+        state = load_state(ckpt, state)
+    done = int(np.min(np.asarray(state.episode)))
+    start = time.perf_counter()
+    steps_before = int(np.sum(np.asarray(state.total_steps)))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        desc = label or config.variant
+        bar = tqdm(total=config.episodes, initial=done, desc=desc, unit="ep", leave=False)
+    checkpoint_at = (done // config.checkpoint_every + 1) * config.checkpoint_every
+    while done < config.episodes:
+        stopping = stop_after is not None and done < stop_after < config.episodes
+        if stopping:  # every seed exactly to stop_after, then "crash"
+            state = trainer.run_until(state, jnp.int32(stop_after))
+        else:
+            state = trainer.advance(state, jnp.int32(CHUNK_ITERATIONS))
+        jax.block_until_ready(state)
+        done = int(np.min(np.asarray(state.episode)))
+        finished = done >= config.episodes
+        if ckpt is not None and (done >= checkpoint_at or finished or stopping):
+            save_state(ckpt, state)
+            write_json(ckpt.parent / "progress.json", {"episodes_done": done})
+            checkpoint_at = (done // config.checkpoint_every + 1) * config.checkpoint_every
+        if bar is not None:
+            elapsed = time.perf_counter() - start
+            steps = int(np.sum(np.asarray(state.total_steps))) - steps_before
+            succ = np.asarray(state.metrics.success)[:, max(0, done - ROLLING_WINDOW) : done]
+            rate = f"{succ.mean():.0%}" if succ.size else "–"
+            bar.set_postfix(steps_s=f"{steps / max(elapsed, 1e-9):,.0f}", success=rate)
+            bar.update(done - bar.n)
+        if stopping:
+            if bar is not None:
+                bar.close()
+            raise KeyboardInterrupt(f"stopped after {done} episodes (stop_after)")
+    if bar is not None:
+        bar.close()
+    steps = int(np.sum(np.asarray(state.total_steps))) - steps_before
+    return state, time.perf_counter() - start, steps
+
+
 def train_run(
     grid: GridMap,
     config: TrainConfig,
@@ -169,42 +232,10 @@ def train_run(
         if not resumed:
             grid.save(out_dir / "map.npz")
     trainer = make_train(config, map_bank(grid))
-    state = trainer.init(seed_keys(config.seeds))
     ckpt = out_dir / "checkpoints" / "state.npz" if out_dir is not None else None
-    if resumed and ckpt is not None and ckpt.is_file():
-        state = load_state(ckpt, state)
-    done = int(np.min(np.asarray(state.episode)))
-    start = time.perf_counter()
-    steps_before = int(np.sum(np.asarray(state.total_steps)))
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=config.episodes, initial=done, desc=config.variant, unit="ep", leave=False)
-    target = done
-    while target < config.episodes:
-        target = min(config.episodes, (target // PROGRESS_CHUNK + 1) * PROGRESS_CHUNK)
-        state = trainer.run_until(state, jnp.int32(target))
-        jax.block_until_ready(state)
-        last = target >= config.episodes or (stop_after is not None and target >= stop_after)
-        if ckpt is not None and (target % config.checkpoint_every == 0 or last):
-            save_state(ckpt, state)
-            write_json(ckpt.parent / "progress.json", {"episodes_done": target})
-        if bar is not None:
-            elapsed = time.perf_counter() - start
-            steps = int(np.sum(np.asarray(state.total_steps))) - steps_before
-            succ = np.asarray(state.metrics.success)[:, max(0, target - ROLLING_WINDOW) : target]
-            bar.set_postfix(
-                steps_s=f"{steps / max(elapsed, 1e-9):,.0f}", success=f"{succ.mean():.0%}"
-            )
-            bar.update(target - bar.n)
-        if stop_after is not None and target >= stop_after and target < config.episodes:
-            if bar is not None:
-                bar.close()
-            raise KeyboardInterrupt(f"stopped after {target} episodes (stop_after)")
-    if bar is not None:
-        bar.close()
-    seconds = time.perf_counter() - start
+    state, seconds, steps = run_chunks(
+        trainer, ckpt, resume=resumed, progress=progress, stop_after=stop_after
+    )
     rows = metrics_rows(config, state)
     evaluation = evaluate_seeds(config, state, grid)
     if out_dir is not None:
@@ -217,7 +248,7 @@ def train_run(
         rows=rows,
         evaluation=evaluation,
         seconds=seconds,
-        env_steps=int(np.sum(np.asarray(state.total_steps))) - steps_before,
+        env_steps=steps,
     )
 
 

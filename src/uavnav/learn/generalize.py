@@ -47,7 +47,7 @@ from uavnav import __version__
 from uavnav.config import from_dict, merge, merged_into, parse_overrides, read_yaml, to_dict
 from uavnav.errors import ConfigError, MapError, RunFolderError, UavnavError
 from uavnav.io import write_json
-from uavnav.learn.checkpoint import load_state, save_state
+from uavnav.learn.checkpoint import load_state
 from uavnav.learn.config import VARIANTS, TrainConfig, variant_learner
 from uavnav.learn.dqn import MapBank, greedy_action
 from uavnav.learn.networks import QParams, apply_mlp
@@ -183,8 +183,8 @@ def train_generalist(
     crash would (for resume tests).
     """
     from uavnav.learn.experiment import (
-        PROGRESS_CHUNK,
         metrics_rows,
+        run_chunks,
         write_metrics_csv,
         write_tensorboard,
     )
@@ -203,38 +203,14 @@ def train_generalist(
     )
     grids = generate_many(config.maps, config.map_seeds)
     trainer = make_train(tcfg, map_bank(grids))
-    state = trainer.init(seed_keys(tcfg.seeds))
-    ckpt = out / "checkpoints" / "state.npz"
-    if resumed and ckpt.is_file():
-        state = load_state(ckpt, state)
-    target = int(np.min(np.asarray(state.episode)))
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=tcfg.episodes, initial=target, desc="generalist", unit="ep", leave=False)
-    start = time.perf_counter()
-    while target < tcfg.episodes:
-        target = min(tcfg.episodes, (target // PROGRESS_CHUNK + 1) * PROGRESS_CHUNK)
-        state = trainer.run_until(state, jnp.int32(target))
-        jax.block_until_ready(state)
-        stopping = stop_after is not None and target >= stop_after and target < tcfg.episodes
-        if target % tcfg.checkpoint_every == 0 or target >= tcfg.episodes or stopping:
-            save_state(ckpt, state)
-            write_json(
-                ckpt.parent / "progress.json",
-                {"episodes_done": target, "seconds": round(time.perf_counter() - start, 3)},
-            )
-        if bar is not None:
-            succ = np.asarray(state.metrics.success)[:, max(0, target - 100) : target]
-            bar.set_postfix(success=f"{np.nanmean(succ):.0%}")
-            bar.update(target - bar.n)
-        if stopping:
-            if bar is not None:
-                bar.close()
-            raise KeyboardInterrupt(f"stopped after {target} episodes (stop_after)")
-    if bar is not None:
-        bar.close()
+    state, _, _ = run_chunks(
+        trainer,
+        out / "checkpoints" / "state.npz",
+        resume=resumed,
+        progress=progress,
+        stop_after=stop_after,
+        label="generalist",
+    )
     rows = metrics_rows(tcfg, state)
     write_metrics_csv(out / "metrics.csv", rows)
     write_tensorboard(out / "tb", rows)

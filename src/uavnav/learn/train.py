@@ -4,7 +4,9 @@ A whole run is one ``lax.while_loop`` over environment steps, with the seeds und
 Each seed carries its own episode counter; a seed that has reached the requested episode is
 frozen (every write it would make is masked), so a seed's run is the same whether it trains
 alone, in a batch, or in chunks between checkpoints. ``run_until(state, E)`` advances every seed
-to exactly E episodes; ``train(keys)`` is ``run_until(init(keys), episodes)``.
+to exactly E episodes; ``train(keys)`` is ``run_until(init(keys), episodes)``. Long runs use
+``advance(state, n)`` instead: n loop iterations in which every seed runs at its own pace, so a
+seed with short episodes never idles while another finishes its chunk.
 
 Per-episode metrics are written into fixed arrays inside the loop, so they come back stacked
 (seeds, episodes) with no host round trip.
@@ -114,6 +116,9 @@ class Trainer:
     """keys (S, 2) → batched state."""
     run_until: Callable[[TrainState, jax.Array], TrainState]
     """Advance every seed to the given episode count."""
+    advance: Callable[[TrainState, jax.Array], TrainState]
+    """Run up to the given number of loop iterations, each seed until it has done all its
+    episodes: no seed waits for another before the very end of the run."""
     greedy_q: Callable[[TrainState, jax.Array], jax.Array]
     """(S, ...) Q-values of observations for every seed."""
 
@@ -335,6 +340,17 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
 
         return jax.lax.while_loop(lambda ts: jnp.any(ts.episode < target), body, state)
 
+    def advance(state: TrainState, iterations: jax.Array) -> TrainState:
+        def body(carry: tuple[jax.Array, TrainState]) -> tuple[jax.Array, TrainState]:
+            i, ts = carry
+            return i + 1, jax.vmap(lambda s: step(s, s.episode < episodes))(ts)
+
+        def cond(carry: tuple[jax.Array, TrainState]) -> jax.Array:
+            i, ts = carry
+            return (i < iterations) & jnp.any(ts.episode < episodes)
+
+        return jax.lax.while_loop(cond, body, (jnp.int32(0), state))[1]
+
     def greedy_q(state: TrainState, obs: jax.Array) -> jax.Array:
         return jax.vmap(lambda p: apply_mlp(p, obs))(state.params)
 
@@ -342,6 +358,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         config=config,
         init=jax.jit(jax.vmap(init_one)),
         run_until=jax.jit(run_until),
+        advance=jax.jit(advance),
         greedy_q=jax.jit(greedy_q),
     )
 
