@@ -9,9 +9,10 @@ learning from step 256, a hard target copy every 250 updates, on the CPU.
   16 seeds cost 16 times one seed: its aggregate rate is its one-seed rate.
 - uavnav: ``make_train`` for the variants ``proposed`` (prioritized replay, tie-break, L2) and
   ``dqn-er`` (uniform replay), for 1 seed and for 16 seeds under ``vmap``. A first short
-  ``run_until`` (one episode) includes the XLA compile and is reported on its own; the rate is
-  measured on a second, longer ``run_until`` from there, counting the environment steps the
-  seeds actually took (aggregate over seeds).
+  ``advance`` (100 loop iterations) includes the XLA compile and is reported on its own; the
+  rate is measured on a second ``advance`` of ``--iterations`` loop iterations, the way
+  ``uavnav train`` drives a run (every seed at its own pace), counting the environment steps
+  the seeds took (aggregate over seeds).
 
 Env steps per second is the figure of merit; the ratio is uavnav / SB3. By default both sides
 run on one CPU thread (``torch.set_num_threads(1)``; XLA without its Eigen thread pool): with
@@ -19,7 +20,7 @@ these small networks extra threads buy little, and on a shared machine torch's t
 measured 15× slower than one. ``--threads`` leaves both libraries at their defaults. Timings are
 wall-clock; on a shared machine say so when reporting them.
 
-Run: ``.venv/bin/python bench/train_speed.py [--sb3-steps 5000] [--episodes 60] [--threads]``.
+Run: ``.venv/bin/python bench/train_speed.py [--sb3-steps 5000] [--iterations 5000] [--threads]``.
 Needs the ``bench`` extra: ``torch==2.13.0`` (CPU build) and ``stable-baselines3==2.9.2``.
 """
 
@@ -104,12 +105,14 @@ def time_sb3(steps: int, seed: int = 0) -> Timing:
     return Timing(f"sb3 (torch {torch.get_num_threads()} threads)", 1, steps, seconds)
 
 
-def time_uavnav(variant: str, n_seeds: int, episodes: int) -> Timing:
-    """uavnav's compiled learner: one-episode warm-up (compile), then ``episodes`` timed."""
+def time_uavnav(variant: str, n_seeds: int, iterations: int) -> Timing:
+    """uavnav's compiled learner as a training run drives it: one short ``advance`` (compile),
+    then ``iterations`` loop iterations of every seed timed (no seed runs out of episodes, so
+    this is the steady-state rate of a long run; only a run's last seeds ever wait)."""
     grid = load_map("paper")
     cfg = train_config(
         variant,
-        episodes=episodes + 1,
+        episodes=100_000,
         seeds=list(range(n_seeds)),
         learner={
             "hidden": list(HIDDEN),
@@ -125,11 +128,11 @@ def time_uavnav(variant: str, n_seeds: int, episodes: int) -> Timing:
     trainer = make_train(cfg, map_bank(grid))
     start = time.perf_counter()
     state = jax.block_until_ready(trainer.init(seed_keys(cfg.seeds)))
-    state = jax.block_until_ready(trainer.run_until(state, jnp.int32(1)))
+    state = jax.block_until_ready(trainer.advance(state, jnp.int32(100)))
     compile_seconds = time.perf_counter() - start
     before = np.asarray(state.total_steps)
     start = time.perf_counter()
-    state = jax.block_until_ready(trainer.run_until(state, jnp.int32(episodes + 1)))
+    state = jax.block_until_ready(trainer.advance(state, jnp.int32(iterations)))
     seconds = time.perf_counter() - start
     per_seed = np.asarray(state.total_steps) - before
     steps = int(per_seed.sum())
@@ -141,7 +144,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sb3-steps", type=int, default=5000, help="SB3 env steps to time")
     parser.add_argument(
-        "--episodes", type=int, default=60, help="uavnav episodes per seed to time (≤ 100 steps)"
+        "--iterations",
+        type=int,
+        default=5000,
+        help="uavnav loop iterations to time (one environment step of every seed each)",
     )
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 16], help="uavnav seed counts")
     parser.add_argument(
@@ -165,7 +171,7 @@ def main() -> None:
     rows = [sb3]
     for variant in args.variants:
         for n in args.seeds:
-            rows.append(time_uavnav(variant, n, args.episodes))
+            rows.append(time_uavnav(variant, n, args.iterations))
 
     print(
         f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
