@@ -23,7 +23,7 @@ from skimage.graph import MCP
 from uavnav.maps.grid import GridMap
 from uavnav.maps.presets import PRESETS, preset
 from uavnav.plan.anyangle import anyangle
-from uavnav.plan.astar import astar
+from uavnav.plan.astar import astar, grid_path
 from uavnav.plan.line_of_sight import LineOfSight
 from uavnav.plan.waypoints import path_length
 
@@ -85,6 +85,7 @@ def compare(grid: GridMap, repeats: int, pmp_repeats: int) -> None:
         f"{grid.start} -> {grid.goal}"
     )
     t_mcp, c_mcp, mcp_path = best_time(lambda: raw_mcp(grid), repeats)
+    t_search, c_search, _ = best_time(lambda: grid_path(grid, LineOfSight(grid.occupancy)), repeats)
     t_astar, c_astar, ours = best_time(lambda: astar(grid), repeats)
     t_any, c_any, ours_any = best_time(lambda: anyangle(grid), repeats)
     t_pa, c_pa, pmp_a = best_time(lambda: pmp_plan(grid, "astar"), pmp_repeats)
@@ -95,8 +96,9 @@ def compare(grid: GridMap, repeats: int, pmp_repeats: int) -> None:
 
     rows = [
         ("skimage MCP (raw)", t_mcp, c_mcp, f"{len(mcp_path) - 1} steps"),
+        ("uavnav A* search", t_search, c_search, "the path alone, like MCP and pmp A*"),
         (
-            "uavnav astar",
+            "uavnav astar+prune",
             t_astar,
             c_astar,
             f"{ours.steps} steps, pruned {ours.pruned_length:.3f} "
@@ -121,8 +123,10 @@ def compare(grid: GridMap, repeats: int, pmp_repeats: int) -> None:
     for name, wall, cpu, what in rows:
         print(f"  {name:<20} {wall * 1e3:9.1f} {cpu * 1e3:9.1f}   {what}")
     for label, wall, cpu in (
-        ("pmp A* / uavnav astar (goal >= 50)", t_pa / t_astar, c_pa / c_astar),
-        ("uavnav astar / raw MCP (goal <= 1.5)", t_astar / t_mcp, c_astar / c_mcp),
+        ("pmp A* / uavnav A* search (goal >= 50)", t_pa / t_search, c_pa / c_search),
+        ("uavnav A* search / raw MCP (goal <= 1.5)", t_search / t_mcp, c_search / c_mcp),
+        ("pmp A* / uavnav astar+prune", t_pa / t_astar, c_pa / c_astar),
+        ("uavnav astar+prune / raw MCP", t_astar / t_mcp, c_astar / c_mcp),
         ("pmp Theta* / uavnav anyangle (goal >= 20)", t_pt / t_any, c_pt / c_any),
     ):
         print(f"  {label:<44} wall {wall:7.2f}   cpu {cpu:7.2f}")
