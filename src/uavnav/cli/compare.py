@@ -38,19 +38,13 @@ def compare(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress bars."),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
+    from uavnav.cli.options import given_run_size
     from uavnav.compare import CompareConfig
     from uavnav.compare import compare as run_compare
     from uavnav.config import load_config, merged_into
-    from uavnav.errors import ConfigError
 
-    if seeds is not None and seeds < 1:
-        raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
     # Defaults ← --config ← --set ← the flags given on this command line.
-    given: dict[str, object] = {}
-    if seeds is not None:
-        given["seeds"] = list(range(seeds))
-    if episodes is not None:
-        given["episodes"] = episodes
+    given = given_run_size(seeds, episodes)
     if variants is not None:
         given["variants"] = [v.strip() for v in variants.split(",") if v.strip()]
     if ablations:

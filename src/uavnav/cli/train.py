@@ -31,18 +31,11 @@ def train(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
 ) -> None:
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
-    from uavnav.errors import ConfigError
+    from uavnav.cli.options import given_run_size
     from uavnav.learn.experiment import train_run
 
-    if seeds is not None and seeds < 1:
-        raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
     # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line.
-    given: dict[str, object] = {}
-    if seeds is not None:
-        given["seeds"] = list(range(seeds))
-    if episodes is not None:
-        given["episodes"] = episodes
-    cfg = train_config(variant, config, set_, **given)
+    cfg = train_config(variant, config, set_, **given_run_size(seeds, episodes))
     grid = load_map(map_spec)
     result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)
     summary = {

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import shutil
 import time
 from dataclasses import dataclass
@@ -250,8 +249,3 @@ def train_run(
         seconds=seconds,
         env_steps=steps,
     )
-
-
-def load_eval(path: str | Path) -> dict[str, object]:
-    """Read an eval.json written by :func:`train_run`."""
-    return json.loads(Path(path).read_text())
