@@ -88,34 +88,25 @@ def alone(trainer: Trainer) -> TrainState:
     return trainer.run_until(trainer.init(seed_keys([SEEDS[1]])), jnp.int32(HALF))
 
 
-def test_a_seed_alone_takes_the_same_path_as_in_a_batch(
-    half_chunk: TrainState, alone: TrainState
-) -> None:
-    batch, solo = metrics_of(half_chunk, 1), metrics_of(alone, 0)
-    for name in ("reward", "steps", "success", "epsilon"):
-        np.testing.assert_array_equal(solo[name], batch[name], err_msg=f"metric {name}")
-    # XLA:CPU computes the vmapped network at width 1 and width 3 with different float
-    # reduction orders, so loss and mean_q differ in the last digits (measured over 20
-    # episodes: loss 3e-4 abs / 4e-6 rel, mean_q 2e-4 abs / 7e-6 rel, weights 3e-6 abs; over
-    # 200 episodes the paths diverge from episode 23). The tolerance is explicit and reported
-    # to the lead; the exact check is the xfail test below.
-    for name in ("loss", "mean_q"):
-        np.testing.assert_allclose(solo[name], batch[name], rtol=1e-4, err_msg=f"metric {name}")
-    for a, b in zip(jax.tree.leaves(alone.params), jax.tree.leaves(half_chunk.params), strict=True):
-        np.testing.assert_allclose(a[0], b[1], rtol=0, atol=1e-4)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="float noise between vmap widths (see above); over 200 episodes the proposed "
-    "variant's trajectories then diverge (PER draws and near-ties amplify it)",
-)
 def test_a_seed_alone_equals_the_same_seed_in_a_batch_exactly(
     half_chunk: TrainState, alone: TrainState
 ) -> None:
     batch, solo = metrics_of(half_chunk, 1), metrics_of(alone, 0)
     for name in batch:
         np.testing.assert_array_equal(solo[name], batch[name], err_msg=f"metric {name}")
+    for a, b in zip(jax.tree.leaves(alone.params), jax.tree.leaves(half_chunk.params), strict=True):
+        np.testing.assert_array_equal(a[0], b[1])
+
+
+def test_alone_and_batched_stay_identical_over_many_episodes(trainer: Trainer) -> None:
+    # A vmap of width 1 compiles to other matrix kernels than width 3; before lone seeds ran
+    # two wide, this seed's proposed run left the batched one after about 23 episodes.
+    alone = trainer.run_until(trainer.init(seed_keys([SEEDS[1]])), jnp.int32(60))
+    batch = trainer.run_until(trainer.init(seed_keys(SEEDS)), jnp.int32(60))
+    solo, batched = metrics_of(alone, 0), metrics_of(batch, 1)
+    for name in batched:
+        np.testing.assert_array_equal(solo[name], batched[name], err_msg=f"metric {name}")
+    assert int(alone.episode[0]) == 60 and alone.episode.shape == (1,)
 
 
 def test_run_until_in_two_chunks_equals_one_call_without_recompiling(

@@ -351,14 +351,31 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
 
         return jax.lax.while_loop(cond, body, (jnp.int32(0), state))[1]
 
+    def at_least_two_wide(fn: Callable[[TrainState, jax.Array], TrainState]):
+        """Run a lone seed as a batch of two (itself twice) and keep one copy.
+
+        XLA:CPU compiles a vmap of width 1 to other matrix kernels than widths ≥ 2, which sum
+        in another order; widths 2, 3, 4, 5, 8 were measured bit-identical to each other. So a
+        seed gives the same run alone as inside any batch, at the cost of a second copy of the
+        work when it trains alone.
+        """
+
+        def wrapped(state: TrainState, arg: jax.Array) -> TrainState:
+            if state.episode.shape[0] != 1:
+                return fn(state, arg)
+            pair = jax.tree.map(lambda x: jnp.concatenate([x, x]), state)
+            return jax.tree.map(lambda x: x[:1], fn(pair, arg))
+
+        return wrapped
+
     def greedy_q(state: TrainState, obs: jax.Array) -> jax.Array:
         return jax.vmap(lambda p: apply_mlp(p, obs))(state.params)
 
     return Trainer(
         config=config,
         init=jax.jit(jax.vmap(init_one)),
-        run_until=jax.jit(run_until),
-        advance=jax.jit(advance),
+        run_until=jax.jit(at_least_two_wide(run_until)),
+        advance=jax.jit(at_least_two_wide(advance)),
         greedy_q=jax.jit(greedy_q),
     )
 
