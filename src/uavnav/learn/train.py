@@ -361,7 +361,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         """
 
         def wrapped(state: TrainState, arg: jax.Array) -> TrainState:
-            if state.episode.shape[0] != 1:
+            if state.episode.shape[0] != 1 or not config.pair_lone_seed:
                 return fn(state, arg)
             pair = jax.tree.map(lambda x: jnp.concatenate([x, x]), state)
             return jax.tree.map(lambda x: x[:1], fn(pair, arg))
