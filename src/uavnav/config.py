@@ -211,3 +211,24 @@ def load_config(
 def merged_into(obj: T, changes: dict[str, Any]) -> T:
     """A copy of dataclass ``obj`` with a nested dict of changes applied and validated."""
     return from_dict(type(obj), merge(to_dict(obj), changes))
+
+
+def commented_yaml(obj: Any, indent: int = 0) -> str:
+    """A config dataclass as YAML with each field's docstring as a comment above it: a file
+    that can be edited and passed back with ``--config``."""
+    import textwrap
+
+    pad = "  " * indent
+    docs = field_docs(type(obj))
+    lines: list[str] = []
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        for line in textwrap.wrap(docs.get(f.name, ""), width=96 - len(pad)):
+            lines.append(f"{pad}# {line}")
+        if dataclasses.is_dataclass(value):
+            lines.append(f"{pad}{f.name}:")
+            lines.append(commented_yaml(value, indent + 1))
+        else:
+            dumped = yaml.safe_dump({f.name: to_dict(value)}, default_flow_style=True).strip()
+            lines.append(f"{pad}{dumped.strip('{}')}")
+    return "\n".join(lines)

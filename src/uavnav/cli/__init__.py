@@ -24,6 +24,7 @@ app = typer.Typer(
 def _register() -> None:
     # One line per command module (keep this block sorted).
     from uavnav.cli import compare as compare_cli
+    from uavnav.cli import config as config_cli
     from uavnav.cli import evaluate as evaluate_cli
     from uavnav.cli import fly as fly_cli
     from uavnav.cli import map as map_cli
@@ -34,6 +35,7 @@ def _register() -> None:
     from uavnav.cli import trajectory as trajectory_cli
 
     app.command("compare")(compare_cli.compare)
+    app.command("config")(config_cli.config)
     app.command("evaluate")(evaluate_cli.evaluate)
     app.command("fly")(fly_cli.fly)
     app.add_typer(map_cli.app, name="map")

@@ -150,7 +150,7 @@ class TrainConfig:
     seeds: tuple[int, ...] = (0,)
     """Seeds trained together under vmap."""
     checkpoint_every: int = 250
-    """Episodes between checkpoints (and progress updates)."""
+    """Episodes (of the slowest seed) between checkpoints."""
     mdp: MDPConfig = field(default_factory=MDPConfig)
     """Rewards and rules of the grid world."""
     observation: ObservationConfig = field(default_factory=ObservationConfig)

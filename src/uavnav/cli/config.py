@@ -1,0 +1,33 @@
+"""``uavnav config``: every config field with its default and what it means."""
+
+from __future__ import annotations
+
+import typer
+
+
+def config(
+    kind: str = typer.Argument(
+        "train", metavar="KIND", help="Which config: train, compare, generalist or flight."
+    ),
+    variant: str = typer.Option(
+        "proposed", "--variant", "-v", help="For train: the preset whose switches to show."
+    ),
+) -> None:
+    """Print a config as commented YAML (defaults marked "assumed" are our choices); edit it and
+    pass it back with --config FILE, or change single fields with --set key=value."""
+    from uavnav.compare import CompareConfig
+    from uavnav.config import commented_yaml
+    from uavnav.errors import ConfigError
+    from uavnav.flight.mission import FlightConfig
+    from uavnav.learn.config import train_config
+    from uavnav.learn.generalize import generalist_config
+
+    builders = {
+        "train": lambda: train_config(variant),
+        "compare": CompareConfig,
+        "generalist": generalist_config,
+        "flight": FlightConfig,
+    }
+    if kind not in builders:
+        raise ConfigError(f"unknown config kind {kind!r}; choose one of {sorted(builders)}")
+    typer.echo(commented_yaml(builders[kind]()))
