@@ -118,6 +118,9 @@ def test_report_numbers_match_the_raw_files(run_dir: Path) -> None:
     report = (run_dir / "report.md").read_text()
     for v in VARIANTS:
         assert f"**{v}**" in report
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert f"uavnav {manifest['versions']['uavnav']}" in report
+    assert f"jax {manifest['versions']['jax']}" in report
 
 
 def test_report_rebuilds_without_training(run_dir: Path) -> None:

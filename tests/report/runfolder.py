@@ -126,10 +126,8 @@ def write_run(
     grid.save(root / "map.npz")
     (root / "config.yaml").write_text(yaml.safe_dump({"episodes": episodes, "seeds": len(seeds)}))
     manifest = {
-        "uavnav": "0.1.0",
-        "python": "3.12.0",
-        "jax": "0.10.2",
-        "numpy": "2.4.6",
+        "kind": "compare",
+        "versions": {"uavnav": "0.1.0", "python": "3.12.0", "jax": "0.10.2", "numpy": "2.4.6"},
         "command": ["uavnav", "compare", grid.name],
         "seeds": list(seeds),
         "variant": "compare",

@@ -19,8 +19,6 @@ from uavnav.report.rundata import RunData, load_run
 from uavnav.report.summary import DEFINITIONS, summarize_run
 from uavnav.report.viewer import write_viewer
 
-_LIBRARIES = ("uavnav", "python", "jax", "numpy")
-
 
 def _est(entry: dict[str, Any], digits: int = 2, scale: float = 1.0, how: str = "iqm") -> str:
     e = entry[how]
@@ -164,7 +162,7 @@ def render_markdown(
         f"- seeds: {man.get('seeds')}",
         f"- command: `{' '.join(str(c) for c in man.get('command', []))}`",
         f"- created: {man.get('created')}",
-        "- versions: " + ", ".join(f"{k} {man.get(k)}" for k in _LIBRARIES if k in man),
+        "- versions: " + ", ".join(f"{k} {v}" for k, v in man.get("versions", {}).items()),
         "",
         "Resolved config (`config.yaml`):",
         "",
