@@ -7,6 +7,7 @@ a learner is judged on is the path its own rule produces.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -15,6 +16,7 @@ import numpy as np
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.dqn import MapBank, greedy_action
 from uavnav.learn.networks import QParams, apply_mlp
+from uavnav.learn.train import map_bank
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
 from uavnav.mdp.observations import observe
@@ -34,32 +36,36 @@ class GreedyRollout:
     """(K, 3) visited cells, start included."""
 
 
-def _single_bank(grid: GridMap) -> MapBank:
-    return MapBank(
-        occupancy=jnp.asarray(grid.occupancy)[None],
-        start=jnp.asarray(grid.start, dtype=jnp.int32)[None],
-        goal=jnp.asarray(grid.goal, dtype=jnp.int32)[None],
-    )
-
-
-def policy_field(params: QParams, grid: GridMap, config: TrainConfig) -> np.ndarray:
-    """int (R, C, A): the greedy action of every free cell, −1 on obstacles."""
-    bank = _single_bank(grid)
-    envp = core.env_params(grid)
-    cells = jnp.asarray(np.argwhere(np.ones(grid.shape, dtype=bool)), dtype=jnp.int32)
+@partial(jax.jit, static_argnames="config")
+def _greedy_actions(
+    params: QParams, bank: MapBank, cells: jax.Array, config: TrainConfig
+) -> jax.Array:
+    """Greedy action of each cell (N, 3) of the bank's only map: compiled once per config and
+    shape, not once per seed."""
+    envp = core.EnvParams(bank.occupancy[0], bank.start[0], bank.goal[0])
     zero = jnp.int32(0)
 
     def act(cell: jax.Array) -> jax.Array:
         q = apply_mlp(params, observe(envp, cell, config.observation))
         return greedy_action(q, bank, zero, cell, config.learner)
 
-    actions = np.asarray(jax.jit(jax.vmap(act))(cells)).reshape(grid.shape)
-    return np.where(grid.occupancy, -1, actions).astype(np.int64)
+    return jax.vmap(act)(cells)
 
 
-def greedy_rollout(params: QParams, grid: GridMap, config: TrainConfig) -> GreedyRollout:
-    """Follow the greedy policy from the start until goal, obstacle or ``max_steps``."""
-    field = policy_field(params, grid, config)
+def policy_field(params: QParams, grid: GridMap, config: TrainConfig) -> np.ndarray:
+    """int (R, C, A): the greedy action of every free cell, −1 on obstacles."""
+    cells = jnp.asarray(np.argwhere(np.ones(grid.shape, dtype=bool)), dtype=jnp.int32)
+    actions = np.asarray(_greedy_actions(params, map_bank(grid), cells, config))
+    return np.where(grid.occupancy, -1, actions.reshape(grid.shape)).astype(np.int64)
+
+
+def greedy_rollout(
+    params: QParams, grid: GridMap, config: TrainConfig, field: np.ndarray | None = None
+) -> GreedyRollout:
+    """Follow the greedy policy from the start until goal, obstacle or ``max_steps``;
+    ``field`` is :func:`policy_field`'s result when the caller already has it."""
+    if field is None:
+        field = policy_field(params, grid, config)
     envp = core.env_params(grid)
     step = jax.jit(lambda s, a: core.step(envp, s, a, config.mdp))
     state = core.reset(envp)

@@ -120,7 +120,8 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
     seeds = []
     for i, seed in enumerate(config.seeds):
         params = jax.tree.map(lambda x, i=i: x[i], state.params)
-        roll = greedy_rollout(params, grid, config)
+        field = policy_field(params, grid, config)
+        roll = greedy_rollout(params, grid, config, field)
         seeds.append(
             {
                 "seed": seed,
@@ -128,7 +129,7 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
                 "steps": roll.steps,
                 "outcome": roll.outcome,
                 "path": roll.path.tolist(),
-                "greedy_actions": policy_field(params, grid, config).tolist(),
+                "greedy_actions": field.tolist(),
             }
         )
     return {
