@@ -114,16 +114,6 @@ def reset(params: EnvParams) -> EnvState:
     return EnvState(position=params.start.astype(jnp.int32), time=jnp.int32(0))
 
 
-def next_cells(params: EnvParams, position: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """For each of the 6 actions: the target cell (6, 3), inside the grid (6,), obstacle (6,)."""
-    target = position[None, :] + MOVES_JAX
-    shape = jnp.asarray(params.occupancy.shape, dtype=jnp.int32)
-    inside = jnp.all((target >= 0) & (target < shape), axis=-1)
-    clipped = jnp.clip(target, 0, shape - 1)
-    blocked = params.occupancy[clipped[:, 0], clipped[:, 1], clipped[:, 2]] & inside
-    return target, inside, blocked
-
-
 def step(params: EnvParams, state: EnvState, action: jax.Array, cfg: MDPConfig) -> StepResult:
     """One transition of the paper's MDP (see the module docstring for the rules)."""
     move = MOVES_JAX[action]
