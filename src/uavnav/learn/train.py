@@ -23,6 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from uavnav.errors import MapError
 from uavnav.learn import replay as rb
 from uavnav.learn.config import LearnerConfig, TrainConfig
 from uavnav.learn.dqn import (
@@ -86,7 +87,7 @@ def map_bank(grids: list[GridMap] | GridMap) -> MapBank:
     grids = [grids] if isinstance(grids, GridMap) else list(grids)
     shapes = {g.shape for g in grids}
     if len(shapes) != 1:
-        raise ValueError(f"maps of a bank must share one shape, got {sorted(shapes)}")
+        raise MapError(f"maps trained together must share one shape, got {sorted(shapes)}")
     return MapBank(
         occupancy=jnp.asarray(np.stack([g.occupancy for g in grids])),
         start=jnp.asarray(np.array([g.start for g in grids], dtype=np.int32)),
