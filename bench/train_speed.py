@@ -105,7 +105,7 @@ def time_sb3(steps: int, seed: int = 0) -> Timing:
     return Timing(f"sb3 (torch {torch.get_num_threads()} threads)", 1, steps, seconds)
 
 
-def time_uavnav(variant: str, n_seeds: int, iterations: int, pair: bool = True) -> Timing:
+def time_uavnav(variant: str, n_seeds: int, iterations: int) -> Timing:
     """uavnav's compiled learner as a training run drives it: one short ``advance`` (compile),
     then ``iterations`` loop iterations of every seed timed (no seed runs out of episodes, so
     this is the steady-state rate of a long run; only a run's last seeds ever wait)."""
@@ -113,7 +113,6 @@ def time_uavnav(variant: str, n_seeds: int, iterations: int, pair: bool = True) 
     cfg = train_config(
         variant,
         episodes=100_000,
-        pair_lone_seed=pair,
         seeds=list(range(n_seeds)),
         learner={
             "hidden": list(HIDDEN),
@@ -138,8 +137,7 @@ def time_uavnav(variant: str, n_seeds: int, iterations: int, pair: bool = True) 
     per_seed = np.asarray(state.total_steps) - before
     steps = int(per_seed.sum())
     lockstep = steps / (n_seeds * int(per_seed.max()))
-    label = f"uavnav {variant}" + ("" if pair or n_seeds > 1 else " (unpaired)")
-    return Timing(label, n_seeds, steps, seconds, compile_seconds, lockstep)
+    return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds, lockstep)
 
 
 def main() -> None:
@@ -174,8 +172,6 @@ def main() -> None:
     for variant in args.variants:
         for n in args.seeds:
             rows.append(time_uavnav(variant, n, args.iterations))
-            if n == 1:  # a lone seed also without the bit-exactness pairing
-                rows.append(time_uavnav(variant, n, args.iterations, pair=False))
 
     print(
         f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
@@ -191,8 +187,7 @@ def main() -> None:
     print(
         "× sb3 = uavnav env steps/s (aggregate over its seeds) / SB3's one-seed rate; SB3 runs "
         "seeds one after another, so that is also its 16-seed aggregate. lockstep = share of "
-        "the vmapped loop's seed-steps that were real env steps. A lone seed trains paired with "
-        "a copy of itself by default (bit-identical to batched runs); 'unpaired' skips that."
+        "the vmapped loop's seed-steps that were real env steps."
     )
 
 

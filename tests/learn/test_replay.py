@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 
 from uavnav.learn import replay as rb
+from uavnav.learn.fixed_order import pairwise_sum
 
 
 def transition(i: int) -> rb.Transition:
@@ -147,13 +148,11 @@ def test_block_sums_equal_slot_sums_after_many_changes() -> None:
     assert int(state.size) == capacity and int(state.pointer) == rounds % capacity
     slot_sums = np.asarray(state.priority, np.float64).reshape(-1, block).sum(axis=1)
     np.testing.assert_allclose(state.block_sum, slot_sums, rtol=1e-6, atol=0)
-    np.testing.assert_array_equal(
-        state.block_sum, jnp.sum(state.priority.reshape(-1, block), axis=1)
-    )
+    # Recomputed from the children on every change (no running sums): exactly the fixed-order
+    # sum of the current slots, after 3000 rounds.
+    np.testing.assert_array_equal(state.block_sum, pairwise_sum(state.priority.reshape(-1, block)))
     # The level above: each group's sum is exactly the sum of its blocks.
-    np.testing.assert_array_equal(
-        state.group_sum, jnp.sum(state.block_sum.reshape(-1, block), axis=1)
-    )
+    np.testing.assert_array_equal(state.group_sum, pairwise_sum(state.block_sum.reshape(-1, block)))
 
 
 def test_ring_buffer_wraps_and_inactive_insert_is_a_no_op() -> None:

@@ -99,8 +99,8 @@ def test_a_seed_alone_equals_the_same_seed_in_a_batch_exactly(
 
 
 def test_alone_and_batched_stay_identical_over_many_episodes(trainer: Trainer) -> None:
-    # A vmap of width 1 compiles to other matrix kernels than width 3; before lone seeds ran
-    # two wide, this seed's proposed run left the batched one after about 23 episodes.
+    # With XLA:CPU's default YNNPACK fusions (see SEED_EXACT_COMPILER_OPTIONS) this seed's
+    # proposed run left the batched one at its first update.
     alone = trainer.run_until(trainer.init(seed_keys([SEEDS[1]])), jnp.int32(60))
     batch = trainer.run_until(trainer.init(seed_keys(SEEDS)), jnp.int32(60))
     solo, batched = metrics_of(alone, 0), metrics_of(batch, 1)

@@ -155,10 +155,6 @@ class TrainConfig:
     """Rewards and rules of the grid world."""
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     """State encoding seen by the network."""
-    pair_lone_seed: bool = True
-    """Train a lone seed as a batch of two so its run is bit-identical to the same seed in any
-    batch (XLA:CPU uses other kernels at vmap width 1); costs ~40 % of one-seed speed. False:
-    fastest one-seed runs, equal to batched ones only up to float rounding."""
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     """The learner actually trained: shared values with the variant's switches applied
     (see :func:`train_config`), then any explicit overrides."""

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from uavnav.learn.config import LearnerConfig
+from uavnav.learn.fixed_order import pairwise_sum
 from uavnav.learn.networks import QParams, apply_mlp, weight_l2
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance
 from uavnav.mdp.core import MOVES_JAX
@@ -124,7 +125,7 @@ def loss_fn(
     q = apply_mlp(params, batch_obs)
     q_sa = jnp.take_along_axis(q, batch_action[:, None], axis=1)[:, 0]
     td = jax.lax.stop_gradient(targets) - q_sa
-    td_loss = jnp.mean(weight * td**2)
+    td_loss = pairwise_sum(weight * td**2) / td.shape[0]
     total = td_loss + cfg.l2 * weight_l2(params) if cfg.l2 > 0 else td_loss
     return total, LossInfo(td_error=td, td_loss=td_loss)
 

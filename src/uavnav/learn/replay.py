@@ -26,6 +26,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from uavnav.learn.fixed_order import pairwise_sum, prefix_sum
+
 
 class Transition(NamedTuple):
     """One step of experience; the buffer holds each field with a leading slot axis."""
@@ -55,10 +57,65 @@ class Transition(NamedTuple):
     ``next_valid`` all the tie-break needs, stored so TD targets need no map look-ups."""
 
 
-class ReplayState(NamedTuple):
-    """Buffer contents plus priority blocks (unused by the uniform sampler)."""
+#: Shape and dtype of each Transition field; "obs" stands for the observation's length d.
+_FIELDS: tuple[tuple[str, tuple[int | str, ...], jnp.dtype], ...] = (
+    ("obs", ("obs",), jnp.float32),
+    ("position", (3,), jnp.int32),
+    ("action", (), jnp.int32),
+    ("reward", (), jnp.float32),
+    ("next_obs", ("obs",), jnp.float32),
+    ("next_position", (3,), jnp.int32),
+    ("done", (), jnp.bool_),
+    ("goal", (), jnp.bool_),
+    ("map_index", (), jnp.int32),
+    ("next_valid", (6,), jnp.bool_),
+    ("next_distance", (6,), jnp.float32),
+)
+_FIXED_WIDTH = sum(math.prod(shape) for _, shape, _ in _FIELDS if "obs" not in shape)
 
-    data: Transition
+
+def row_width(obs_size: int) -> int:
+    """Floats per stored transition for observations of length ``obs_size``."""
+    return _FIXED_WIDTH + 2 * obs_size
+
+
+def pack(item: Transition) -> jax.Array:
+    """One transition as a float32 row (..., D): every field is exact in float32 (observations
+    are float32 already; cells, actions and map indices are small integers; flags are 0/1)."""
+    return jnp.concatenate(
+        [
+            jnp.asarray(getattr(item, name))
+            .astype(jnp.float32)
+            .reshape(*jnp.shape(item.reward), -1)
+            for name, _, _ in _FIELDS
+        ],
+        axis=-1,
+    )
+
+
+def unpack(rows: jax.Array) -> Transition:
+    """The transitions of float32 rows (..., D) written by :func:`pack`."""
+    d = (rows.shape[-1] - _FIXED_WIDTH) // 2
+    lead, fields, at = rows.shape[:-1], {}, 0
+    for name, shape, dtype in _FIELDS:
+        shape = tuple(d if n == "obs" else n for n in shape)
+        width = math.prod(shape)
+        part = rows[..., at : at + width].reshape(*lead, *shape)
+        fields[name] = part > 0.5 if dtype == jnp.bool_ else part.astype(dtype)
+        at += width
+    return Transition(**fields)
+
+
+class ReplayState(NamedTuple):
+    """Buffer contents plus priority blocks (unused by the uniform sampler).
+
+    Transitions are stored packed, one float32 row per slot (:func:`pack`): an insert is one
+    row write and a batch one row gather, instead of one per field (eleven of each), which
+    was measured to matter at one update per environment step.
+    """
+
+    rows: jax.Array
+    """float32 (N, D) packed transitions (zeros for empty slots)."""
     size: jax.Array
     """int32 () filled slots."""
     pointer: jax.Array
@@ -71,6 +128,11 @@ class ReplayState(NamedTuple):
     """float32 (N // block²,) exact sums of ``block_sum`` per group of ``block`` blocks."""
     max_priority: jax.Array
     """float32 () largest priority seen (new transitions enter with it)."""
+
+    @property
+    def data(self) -> Transition:
+        """Every slot's transition, unpacked (for inspection and tests)."""
+        return unpack(self.rows)
 
 
 class Batch(NamedTuple):
@@ -96,13 +158,11 @@ def group_size(capacity: int) -> int:
 def init(example: Transition, capacity: int) -> ReplayState:
     """Empty buffer shaped after one example transition; ``capacity`` must be a multiple of
     :func:`block_size` (validated by the learner config)."""
-    data = jax.tree.map(
-        lambda x: jnp.zeros((capacity, *jnp.shape(x)), jnp.asarray(x).dtype), example
-    )
+    rows = jnp.zeros((capacity, pack(example).shape[-1]), jnp.float32)
     n_blocks = capacity // block_size(capacity)
     n_groups = capacity // group_size(capacity)
     return ReplayState(
-        data=data,
+        rows=rows,
         size=jnp.int32(0),
         pointer=jnp.int32(0),
         priority=jnp.zeros((capacity,), jnp.float32),
@@ -118,26 +178,21 @@ def _refresh_sums(state: ReplayState, priority: jax.Array, slots: jax.Array) -> 
     n_blocks, n_groups = state.block_sum.shape[0], state.group_sum.shape[0]
     block, per_group = priority.shape[0] // n_blocks, n_blocks // n_groups
     blocks = (slots // block).reshape(-1)
-    block_sum = state.block_sum.at[blocks].set(priority.reshape(n_blocks, block)[blocks].sum(-1))
+    block_sum = state.block_sum.at[blocks].set(
+        pairwise_sum(priority.reshape(n_blocks, block)[blocks])
+    )
     groups = blocks // per_group
     group_sum = state.group_sum.at[groups].set(
-        block_sum.reshape(n_groups, per_group)[groups].sum(-1)
+        pairwise_sum(block_sum.reshape(n_groups, per_group)[groups])
     )
     return state._replace(priority=priority, block_sum=block_sum, group_sum=group_sum)
-
-
-def _prefix(x: jax.Array) -> jax.Array:
-    """Inclusive prefix sums along the last axis (a masked sum: fast for ∛N-wide nodes)."""
-    n = x.shape[-1]
-    upper = jnp.arange(n)[:, None] <= jnp.arange(n)[None, :]
-    return jnp.sum(x[..., :, None] * upper, axis=-2)
 
 
 def _descend(children: jax.Array, u: jax.Array) -> tuple[jax.Array, jax.Array]:
     """For each row of child masses (B, n) and target mass u (B,): the child holding u, and u
     measured from that child's start. Empty children (mass 0) sit at the end of a node and are
     never chosen, even when rounding puts u at the very end."""
-    cum = _prefix(children)
+    cum = prefix_sum(children)
     k = jnp.sum(cum <= u[:, None], axis=1)
     k = jnp.clip(k, 0, jnp.maximum(jnp.sum(children > 0, axis=1) - 1, 0))
     before = jnp.take_along_axis(cum - children, k[:, None], axis=1)[:, 0]
@@ -148,14 +203,12 @@ def insert(state: ReplayState, item: Transition, active: jax.Array | bool = True
     """Write ``item`` at the pointer with the current max priority; no-op when not ``active``."""
     capacity = state.priority.shape[0]
     slot = state.pointer
-    data = jax.tree.map(
-        lambda buf, x: buf.at[slot].set(jnp.where(active, x, buf[slot])), state.data, item
-    )
+    rows = state.rows.at[slot].set(jnp.where(active, pack(item), state.rows[slot]))
     new_p = jnp.where(active, state.max_priority, state.priority[slot])
     priority = state.priority.at[slot].set(new_p)
     step = jnp.asarray(active, jnp.int32)
     state = state._replace(
-        data=data,
+        rows=rows,
         size=jnp.minimum(state.size + step, capacity),
         pointer=(state.pointer + step) % capacity,
     )
@@ -171,13 +224,12 @@ def sample_uniform_from(state: ReplayState, u: jax.Array) -> Batch:
     """Uniform draw driven by given uniforms ``u`` (B,) in [0, 1) (one slot per uniform)."""
     size = jnp.maximum(state.size, 1)
     index = jnp.minimum((u * size).astype(jnp.int32), size - 1)
-    data = jax.tree.map(lambda buf: buf[index], state.data)
-    return Batch(data=data, index=index, weight=jnp.ones(u.shape, jnp.float32))
+    return Batch(data=unpack(state.rows[index]), index=index, weight=jnp.ones(u.shape, jnp.float32))
 
 
 def probabilities(state: ReplayState) -> jax.Array:
     """P(i) = p_i / Σ p for every slot (zeros for empty slots)."""
-    return state.priority / jnp.sum(state.group_sum)
+    return state.priority / pairwise_sum(state.group_sum)
 
 
 def sample_prioritized(
@@ -193,7 +245,7 @@ def sample_prioritized_from(state: ReplayState, u: jax.Array, beta: jax.Array | 
     batch_size = u.shape[0]
     n_blocks, n_groups = state.block_sum.shape[0], state.group_sum.shape[0]
     block, per_group = state.priority.shape[0] // n_blocks, n_blocks // n_groups
-    total = jnp.sum(state.group_sum)
+    total = pairwise_sum(state.group_sum)
     mass = (jnp.arange(batch_size) + u) / batch_size * total
     group, mass = _descend(jnp.broadcast_to(state.group_sum, (batch_size, n_groups)), mass)
     blocks = state.block_sum.reshape(n_groups, per_group)[group]
@@ -204,8 +256,7 @@ def sample_prioritized_from(state: ReplayState, u: jax.Array, beta: jax.Array | 
     prob = state.priority[index] / total
     weight = (jnp.maximum(state.size, 1) * prob) ** (-beta)
     weight = weight / jnp.max(weight)
-    data = jax.tree.map(lambda buf: buf[index], state.data)
-    return Batch(data=data, index=index, weight=weight.astype(jnp.float32))
+    return Batch(data=unpack(state.rows[index]), index=index, weight=weight.astype(jnp.float32))
 
 
 def update_priorities(

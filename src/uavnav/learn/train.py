@@ -2,8 +2,9 @@
 
 A whole run is one ``lax.while_loop`` over environment steps, with the seeds under ``vmap``.
 Each seed carries its own episode counter; a seed that has reached the requested episode is
-frozen (every write it would make is masked), so a seed's run is the same whether it trains
-alone, in a batch, or in chunks between checkpoints. ``run_until(state, E)`` advances every seed
+frozen (every write it would make is masked), so a seed's run is the same, bit for bit, whether
+it trains alone, in a batch, or in chunks between checkpoints (for the bits, see
+:data:`SEED_EXACT_COMPILER_OPTIONS`). ``run_until(state, E)`` advances every seed
 to exactly E episodes; ``train(keys)`` is ``run_until(init(keys), episodes)``. Long runs use
 ``advance(state, n)`` instead: n loop iterations in which every seed runs at its own pace, so a
 seed with short episodes never idles while another finishes its chunk.
@@ -126,6 +127,16 @@ class Trainer:
     def train(self, keys: jax.Array) -> TrainState:
         """A whole run for the seeds' keys."""
         return self.run_until(self.init(keys), jnp.int32(self.config.episodes))
+
+
+#: XLA options of the compiled training loop. XLA:CPU hands matrix products and reductions to
+#: YNNPACK fusions by default, and those were measured to round differently at vmap width 1
+#: than at widths ≥ 2 (a seed trained alone drifted from the same seed in a batch after its
+#: first update). With them off, XLA's own kernels give a seed the same bits alone, in any
+#: batch, and in chunks; measured on this machine at no cost in speed (bench/train_speed.py).
+#: The sums that feed back into training are also written in a fixed order
+#: (:mod:`uavnav.learn.fixed_order`), so this does not rest on XLA's choices alone.
+SEED_EXACT_COMPILER_OPTIONS: dict[str, str] = {"xla_cpu_experimental_ynn_fusion_type": ""}
 
 
 def make_optimizer(cfg: LearnerConfig) -> optax.GradientTransformation:
@@ -352,31 +363,14 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
 
         return jax.lax.while_loop(cond, body, (jnp.int32(0), state))[1]
 
-    def at_least_two_wide(fn: Callable[[TrainState, jax.Array], TrainState]):
-        """Run a lone seed as a batch of two (itself twice) and keep one copy.
-
-        XLA:CPU compiles a vmap of width 1 to other matrix kernels than widths ≥ 2, which sum
-        in another order; widths 2, 3, 4, 5, 8 were measured bit-identical to each other. So a
-        seed gives the same run alone as inside any batch, at the cost of a second copy of the
-        work when it trains alone.
-        """
-
-        def wrapped(state: TrainState, arg: jax.Array) -> TrainState:
-            if state.episode.shape[0] != 1 or not config.pair_lone_seed:
-                return fn(state, arg)
-            pair = jax.tree.map(lambda x: jnp.concatenate([x, x]), state)
-            return jax.tree.map(lambda x: x[:1], fn(pair, arg))
-
-        return wrapped
-
     def greedy_q(state: TrainState, obs: jax.Array) -> jax.Array:
         return jax.vmap(lambda p: apply_mlp(p, obs))(state.params)
 
     return Trainer(
         config=config,
         init=jax.jit(jax.vmap(init_one)),
-        run_until=jax.jit(at_least_two_wide(run_until)),
-        advance=jax.jit(at_least_two_wide(advance)),
+        run_until=jax.jit(run_until, compiler_options=SEED_EXACT_COMPILER_OPTIONS),
+        advance=jax.jit(advance, compiler_options=SEED_EXACT_COMPILER_OPTIONS),
         greedy_q=jax.jit(greedy_q),
     )
 
