@@ -20,7 +20,11 @@ these small networks extra threads buy little, and on a shared machine torch's t
 measured 15× slower than one. ``--threads`` leaves both libraries at their defaults. Timings are
 wall-clock; on a shared machine say so when reporting them.
 
-Run: ``.venv/bin/python bench/train_speed.py [--sb3-steps 5000] [--iterations 5000] [--threads]``.
+Each side is timed ``--repeats`` times (3), each repeat continuing the same run, and its fastest
+repeat is reported: on a shared or virtual machine the fastest repeat is the least disturbed.
+
+Run: ``.venv/bin/python bench/train_speed.py [--sb3-steps 5000] [--iterations 5000] [--repeats 3]
+[--threads]``.
 Needs the ``bench`` extra: ``torch==2.13.0`` (CPU build) and ``stable-baselines3==2.9.2``.
 """
 
@@ -73,7 +77,7 @@ class Timing:
         return self.env_steps / self.seconds
 
 
-def time_sb3(steps: int, seed: int = 0) -> Timing:
+def time_sb3(steps: int, repeats: int = 1, seed: int = 0) -> Timing:
     """SB3 DQN on the Gymnasium face of the same MDP, one seed."""
     import gymnasium as gym
     import torch
@@ -98,14 +102,16 @@ def time_sb3(steps: int, seed: int = 0) -> Timing:
         seed=seed,
         verbose=0,
     )
-    start = time.perf_counter()
-    model.learn(total_timesteps=steps)
-    seconds = time.perf_counter() - start
+    seconds = float("inf")
+    for _ in range(repeats):  # each repeat continues the same model for another ``steps``
+        start = time.perf_counter()
+        model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        seconds = min(seconds, time.perf_counter() - start)
     env.close()
     return Timing(f"sb3 (torch {torch.get_num_threads()} threads)", 1, steps, seconds)
 
 
-def time_uavnav(variant: str, n_seeds: int, iterations: int) -> Timing:
+def time_uavnav(variant: str, n_seeds: int, iterations: int, repeats: int = 1) -> Timing:
     """uavnav's compiled learner as a training run drives it: one short ``advance`` (compile),
     then ``iterations`` loop iterations of every seed timed (no seed runs out of episodes, so
     this is the steady-state rate of a long run; only a run's last seeds ever wait)."""
@@ -130,11 +136,15 @@ def time_uavnav(variant: str, n_seeds: int, iterations: int) -> Timing:
     state = jax.block_until_ready(trainer.init(seed_keys(cfg.seeds)))
     state = jax.block_until_ready(trainer.advance(state, jnp.int32(100)))
     compile_seconds = time.perf_counter() - start
-    before = np.asarray(state.total_steps)
-    start = time.perf_counter()
-    state = jax.block_until_ready(trainer.advance(state, jnp.int32(iterations)))
-    seconds = time.perf_counter() - start
-    per_seed = np.asarray(state.total_steps) - before
+    best = None
+    for _ in range(repeats):  # each repeat continues the run for another ``iterations``
+        before = np.asarray(state.total_steps)
+        start = time.perf_counter()
+        state = jax.block_until_ready(trainer.advance(state, jnp.int32(iterations)))
+        seconds = time.perf_counter() - start
+        if best is None or seconds < best[0]:
+            best = (seconds, np.asarray(state.total_steps) - before)
+    seconds, per_seed = best
     steps = int(per_seed.sum())
     lockstep = steps / (n_seeds * int(per_seed.max()))
     return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds, lockstep)
@@ -154,6 +164,12 @@ def main() -> None:
         "--variants", nargs="+", default=["proposed", "dqn-er"], help="uavnav learners"
     )
     parser.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="timed repeats of each side (continuing the same run); the fastest is reported",
+    )
+    parser.add_argument(
         "--threads", action="store_true", help="leave torch and XLA at their default threads"
     )
     args = parser.parse_args()
@@ -167,11 +183,11 @@ def main() -> None:
         f"({os.cpu_count()} cores visible, jax {jax.__version__} on {jax.devices()[0].platform}, "
         f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r})"
     )
-    sb3 = time_sb3(args.sb3_steps)
+    sb3 = time_sb3(args.sb3_steps, args.repeats)
     rows = [sb3]
     for variant in args.variants:
         for n in args.seeds:
-            rows.append(time_uavnav(variant, n, args.iterations))
+            rows.append(time_uavnav(variant, n, args.iterations, args.repeats))
 
     print(
         f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
