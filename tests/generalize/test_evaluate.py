@@ -102,8 +102,16 @@ def test_coords_baseline_is_evaluated_on_the_same_maps(
     train_run(grid, cfg, tmp_path / "coords", progress=False)
     result = evaluate_checkpoint(tiny_generalist, None, 4, baseline=tmp_path / "coords")
     labels = [p["label"] for p in result["policies"]]
-    assert labels == ["astar", "proposed", "dqn-er (one map)"]
-    baseline = result["policies"][2]
+    # dqn-er has no tie-break, so no "+ visit memory" row (the memory would change nothing).
+    assert labels == [
+        "astar",
+        "proposed",
+        "proposed + visit memory",
+        "dqn-er (one map)",
+        "rule only",
+        "rule only + visit memory",
+    ]
+    baseline = result["policies"][3]
     assert baseline["observation"]["kind"] == "coords"
     assert [e["map_seed"] for e in baseline["episodes"]] == list(range(*result["maps"]["seeds"]))
     assert [e["astar_steps"] for e in baseline["episodes"]] == result["maps"]["astar_steps"]
@@ -169,7 +177,11 @@ def test_cli_evaluate_writes_json_and_figure(tiny_generalist: Path, tmp_path: Pa
     )
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())
-    assert [p["label"] for p in data["policies"]] == ["astar", "proposed"]
+    assert [p["label"] for p in data["policies"]][:3] == [
+        "astar",
+        "proposed",
+        "proposed + visit memory",
+    ]
     assert out.with_suffix(".png").is_file()
     manifest = json.loads((tiny_generalist / "manifest.json").read_text())
     assert manifest["kind"] == "generalist" and manifest["observation"]["kind"] == "patch"

@@ -7,7 +7,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from uavnav.learn.tiebreak import tiebreak_action
+from uavnav.learn.tiebreak import (
+    goal_distances,
+    tiebreak_action,
+    tiebreak_by_distance,
+    tiebreak_with_visits,
+)
 from uavnav.maps.grid import MOVES
 
 # Agent at (2, 2, 2), goal at (4, 2, 2): the six next cells are at distances
@@ -78,3 +83,74 @@ def test_random_cases_match_a_brute_force_rule(delta: float) -> None:
         dist = {a: float(np.linalg.norm(POSITION + MOVES[a] - goal)) for a in near}
         expected = min(near, key=lambda a: (dist[a], a)) if near else int(np.argmax(q))
         assert pick(q, valid=valid, delta=delta, goal=jnp.asarray(goal, jnp.int32)) == expected
+
+
+# -- the rule with a per-episode visit memory ----------------------------------------------------
+
+DIST = goal_distances(CELLS, GOAL)  # [1, 3, √5, √5, √5, √5]
+choose_visits = jax.jit(tiebreak_with_visits)
+
+
+def pick_visits(q, visits, valid=ALL_VALID, delta=1.0) -> int:
+    return int(
+        choose_visits(
+            jnp.asarray(q, jnp.float32),
+            jnp.asarray(valid),
+            DIST,
+            jnp.asarray(visits, jnp.int32),
+            delta,
+        )
+    )
+
+
+def test_a_visited_nearer_cell_loses_to_an_unvisited_farther_one() -> None:
+    q = [5.0, 5.0, 5.0, 0.0, 0.0, 0.0]  # 0 (distance 1), 1 (3), 2 (√5) tie exactly
+    assert pick_visits(q, [0, 0, 0, 0, 0, 0], delta=0.0) == 0
+    assert pick_visits(q, [1, 0, 0, 0, 0, 0], delta=0.0) == 2  # √5 < 3 among the unvisited
+    assert pick_visits(q, [1, 0, 1, 0, 0, 0], delta=0.0) == 1  # the farthest, but fresh
+    assert pick_visits(q, [3, 2, 2, 0, 0, 0], delta=0.0) == 2  # fewest visits, then nearest
+
+
+def test_equal_visits_fall_back_to_the_nearest_then_the_lowest_index() -> None:
+    q = [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+    assert pick_visits(q, [2, 2, 2, 2, 2, 2], delta=0.0) == 0
+    assert pick_visits(q, [5, 2, 1, 1, 1, 1], delta=0.0) == 2  # 2..5 tie at √5 and 1 visit
+    assert pick_visits(q, [5, 2, 1, 3, 1, 1], delta=0.0) == 2
+
+
+def test_visits_outside_the_near_optimal_set_do_not_matter() -> None:
+    q = [10.0, 9.5, 0.0, 0.0, 0.0, 0.0]  # δ = 1: candidates are 0 and 1 only
+    assert pick_visits(q, [1, 0, 0, 0, 0, 0]) == 1
+    assert pick_visits(q, [1, 1, 0, 0, 0, 0]) == 0  # fresh cells 2..5 are not candidates
+    assert pick_visits([10.0, 0.0, 0.0, 0.0, 0.0, 0.0], [9, 0, 0, 0, 0, 0]) == 0  # no tie
+
+
+def test_invalid_actions_are_dropped_and_all_invalid_falls_back_to_argmax() -> None:
+    q = [9.5, 10.0, 9.8, 0.0, 0.0, 0.0]
+    valid = np.array([True, True, False, True, True, True])
+    assert pick_visits(q, [1, 1, 0, 0, 0, 0], valid=valid) == 0  # unvisited 2 is blocked
+    none_near = np.array([False, False, False, True, True, True])
+    assert pick_visits(q, [0, 0, 0, 0, 0, 0], valid=none_near) == 1
+
+
+def test_without_visits_it_is_the_plain_rule() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        q = rng.integers(-8, 8, size=6) / 4.0
+        valid = jnp.asarray(rng.random(6) < 0.7)
+        expected = int(jax.jit(tiebreak_by_distance)(jnp.asarray(q, jnp.float32), valid, DIST, 1.0))
+        assert pick_visits(q, [0] * 6, valid=valid) == expected
+
+
+@pytest.mark.parametrize("delta", [0.0, 0.75, float("inf")])
+def test_random_cases_match_a_sorted_visit_then_distance_key(delta: float) -> None:
+    rng = np.random.default_rng(int(np.isinf(delta)) + int(4 * min(delta, 1.0)))
+    dist = np.asarray(DIST)
+    for _ in range(200):
+        q = rng.integers(-8, 8, size=6) / 4.0
+        valid = rng.random(6) < 0.7
+        visits = rng.integers(0, 3, size=6)
+        near = [a for a in range(6) if q[a] >= q.max() - delta and valid[a]]
+        key = {a: (visits[a], dist[a], a) for a in near}
+        expected = min(near, key=key.__getitem__) if near else int(np.argmax(q))
+        assert pick_visits(q, visits, valid=valid, delta=delta) == expected

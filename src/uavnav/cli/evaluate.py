@@ -3,16 +3,35 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import typer
 
 
 def train_generalist(
     out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
-    variant: str = typer.Option("proposed", "--variant", "-v", help="Learner preset."),
-    seeds: int = typer.Option(1, "--seeds", "-k", help="Number of seeds (0..K-1), run under vmap."),
-    episodes: int = typer.Option(1500, "--episodes", "-n", help="Episodes per seed."),
-    maps: int = typer.Option(512, "--maps", "-m", help="Random training maps in the bank."),
+    variant: str | None = typer.Option(
+        None, "--variant", "-v", help="Learner preset (default: proposed, or the --config value)."
+    ),
+    seeds: int | None = typer.Option(
+        None,
+        "--seeds",
+        "-k",
+        help="Number of seeds (0..K-1), run under vmap (default: 1, or the --config value).",
+    ),
+    episodes: int | None = typer.Option(
+        None,
+        "--episodes",
+        "-n",
+        help="Episodes per seed (default: the generalist default, 12000, or the --config value).",
+    ),
+    maps: int | None = typer.Option(
+        None,
+        "--maps",
+        "-m",
+        help="Random training maps in the bank (default: the generalist default, 2048, or the "
+        "--config value).",
+    ),
     config: str | None = typer.Option(
         None, "--config", "-c", help="YAML of GeneralistConfig values (maps, train_maps, train)."
     ),
@@ -35,15 +54,33 @@ def train_generalist(
     from uavnav.errors import ConfigError
     from uavnav.learn.generalize import generalist_config, train_generalist
 
-    if seeds < 1:
+    if seeds is not None and seeds < 1:
         raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
-    fields = {
-        "train_maps": maps,
-        "train": {"variant": variant, "episodes": episodes, "seeds": list(range(seeds))},
-    }
-    cfg = generalist_config(config, set_, **fields)
+    cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, maps))
     folder = train_generalist(cfg, out, force=force, resume=resume, progress=progress)
-    typer.echo(json.dumps({"out": str(folder), "episodes": episodes, "train_maps": maps}))
+    typer.echo(
+        json.dumps(
+            {"out": str(folder), "episodes": cfg.train.episodes, "train_maps": cfg.train_maps}
+        )
+    )
+
+
+def _train_fields(
+    variant: str | None, seeds: int | None, episodes: int | None, maps: int | None
+) -> dict[str, Any]:
+    """The config fields the user gave on the command line; omitted options keep the defaults
+    of :func:`~uavnav.learn.generalize.generalist_config` (or the values of ``--config``)."""
+    train: dict[str, Any] = {}
+    if variant is not None:
+        train["variant"] = variant
+    if seeds is not None:
+        train["seeds"] = list(range(seeds))
+    if episodes is not None:
+        train["episodes"] = episodes
+    fields: dict[str, Any] = {"train": train}
+    if maps is not None:
+        fields["train_maps"] = maps
+    return fields
 
 
 def evaluate(
@@ -62,12 +99,26 @@ def evaluate(
     out: str = typer.Option(
         ..., "--out", "-o", help="JSON file to write (figure: same stem .png)."
     ),
+    delta: float | None = typer.Option(
+        None,
+        "--delta",
+        help="Tie-break δ at evaluation, for every learner that uses the tie-break (default: "
+        "each learner's own; 'inf': the rule alone decides). Shows how much the learned Q "
+        "decides.",
+    ),
 ) -> None:
     """Greedy success, collision and timeout rates and steps relative to A* on maps never seen in
-    training, for the run, A* and an optional baseline run; writes FILE.json and FILE.png."""
+    training; writes FILE.json and FILE.png.
+
+    Rows: A*; the run's policy, plain and "+ visit memory" (among the tie-break's near-optimal
+    actions, prefer the cell visited least in this episode); the same for an optional baseline
+    run; and two references without learning, "rule only" (the valid neighbour nearest the
+    goal) and "rule only + visit memory". rule_agreement is the share of moves in which the
+    policy did what the rule alone would have done.
+    """
     from uavnav.learn.generalize import evaluate_checkpoint, write_evaluation
 
-    result = evaluate_checkpoint(run_dir, maps, count, baseline=baseline)
+    result = evaluate_checkpoint(run_dir, maps, count, baseline=baseline, delta=delta)
     json_path, png = write_evaluation(result, out)
     summary = {p["label"]: p["summary"] for p in result["policies"]}
     for s in summary.values():

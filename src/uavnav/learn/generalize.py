@@ -13,31 +13,53 @@ Seed split (maps are pure functions of ``(RandomMapConfig, seed)``):
 
 Held-out evaluation runs the greedy policy (with the tie-break where the learner uses it) on all
 maps and all trained seeds at once: the maps are stacked into one bank and a rollout is one
-``lax.scan`` of ``max_steps`` steps under ``vmap`` over seeds and maps.
+``lax.scan`` of ``max_steps`` steps under ``vmap`` over seeds and maps. Each tie-break policy is
+judged plain and with a per-episode *visit memory* (the tie-break prefers the least-visited
+candidate), next to two references that involve no learning: the rule alone (δ = ∞, the valid
+neighbour nearest the goal) without and with the memory. ``rule_agreement`` is the share of moves
+in which a policy did what the rule alone would have done.
 
-Measured (2-core CPU shared with another run, one seed, maps 20×20×10 at 20 %, greedy policy on
-100 held-out maps):
+Measured (2-core CPU shared with other work, pinned to one core; maps 20×20×10 at 20 %,
+100 held-out maps; defaults of :func:`generalist_config`: proposed switches plus
+GENERALIST_LEARNER, patch radius 1, 2048 training maps, 12 000 episodes, δ 20)::
 
-- the defaults of :func:`generalist_config` (proposed switches plus GENERALIST_LEARNER, patch
-  radius 1, 2048 training maps, 12 000 episodes; 202 s, 324 k steps): success 85 %, collisions
-  0 %, timeouts 15 %; over the successes steps / A* mean 1.009, median 1.0, max 1.10;
-- the same with 512 maps and learning rate 5e-4: success 83 %;
-- 3000 episodes, 512 maps, learning rate 5e-4, ε decay 0.002: success 84 %;
-- the plain proposed switches (no shaping, patch radius 2, 4000 episodes): success 1 %
-  (98 % timeouts).
+    uavnav train-generalist --out /tmp/gen/final --no-progress          # 74 s wall, one seed
+    uavnav evaluate /tmp/gen/final --maps 'shape=[20,20,10],density=0.2' --count 100 \
+        --out /tmp/gen/final_eval.json                                   # [--delta 5 | inf]
 
-Every failure was a timeout: the memoryless greedy policy cycles in a dead end. The issue's goal
-(≥ 90 % success) is not reached yet.
+=============================== ======= ========= ============================ ==========
+row                             success timeouts  steps / A* mean/median/p90   as rule
+=============================== ======= ========= ============================ ==========
+proposed                        84 %    16 %      1.008 / 1.000 / 1.000        98.9 %
+proposed + visit memory         100 %   0 %       1.063 / 1.000 / 1.231        99.9 %
+rule only                       85 %    15 %      1.009 / 1.000 / 1.043        100 %
+rule only + visit memory        100 %   0 %       1.062 / 1.000 / 1.231        100 %
+proposed, δ 5                   17 %    83 %      1.113 / 1.100 / 1.209        36.9 %
+proposed, δ 5 + visit memory    64 %    36 %      1.546 / 1.392 / 2.225        35.0 %
+=============================== ======= ========= ============================ ==========
+
+No row collided. With ``--delta inf`` both policy rows equal the rule rows exactly. Two
+training seeds (``--seeds 2``, 89 s) give the same picture: 83.5 % plain (84 and 83 per seed),
+100 % with the memory (mean 1.063), moves as the rule 97.7 % / 99.8 %; at δ 5: 23.5 % and 71.5 %.
+
+So the visit memory removes every failure (the memoryless policy cycled in dead ends) and meets
+the issue's goal (≥ 90 % success, mean steps within 10 % of A*), but at the default δ = 20 the
+geometric rule, not the learned Q, makes nearly every decision: the rule alone does as well,
+and where Q does decide (δ 5) it does worse. Earlier runs (not re-measured): 512 maps with
+learning rate 5e-4, 83 %; the plain proposed switches (no shaping, patch radius 2, 4000
+episodes), 1 %.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -48,13 +70,15 @@ from uavnav.config import from_dict, merge, merged_into, parse_overrides, read_y
 from uavnav.errors import ConfigError, MapError, RunFolderError, UavnavError
 from uavnav.io import write_json
 from uavnav.learn.checkpoint import load_state
-from uavnav.learn.config import VARIANTS, TrainConfig, variant_learner
-from uavnav.learn.dqn import MapBank, greedy_action
+from uavnav.learn.config import VARIANTS, LearnerConfig, TrainConfig, variant_learner
+from uavnav.learn.dqn import MapBank, neighbours
 from uavnav.learn.networks import QParams, apply_mlp
+from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance, tiebreak_with_visits
 from uavnav.learn.train import TrainState, make_train, map_bank, seed_keys
 from uavnav.maps.generate import RandomMapConfig, generate, generate_many
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
+from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig, observe
 from uavnav.runs import open_run_folder
 
@@ -405,59 +429,196 @@ def held_out_maps(
 class RolloutBatch:
     """Greedy episodes of S networks on M maps: arrays of shape (S, M) (paths (S, M, T+1, 3))."""
 
-    def __init__(self, outcome: np.ndarray, steps: np.ndarray, paths: np.ndarray) -> None:
+    def __init__(
+        self,
+        outcome: np.ndarray,
+        steps: np.ndarray,
+        paths: np.ndarray,
+        rule_agreements: np.ndarray,
+    ) -> None:
         self.outcome = outcome
         """int: 0 goal, 1 obstacle, 2 timeout (index into OUTCOME_NAMES)."""
         self.steps = steps
         """int: moves made until termination, or max_steps."""
         self.paths = paths
         """int: visited cells from the start; after the end the last cell repeats."""
+        self.rule_agreements = rule_agreements
+        """int: moves whose action is the one the rule alone (:func:`rule_action`, same visit
+        memory) picks in that state; equal to ``steps`` when the learned Q never decided."""
 
 
-def greedy_rollouts(params: QParams, bank: MapBank, config: TrainConfig) -> RolloutBatch:
+def rule_action(valid: jax.Array, distance: jax.Array, visits: jax.Array | None) -> jax.Array:
+    """The tie-break with δ = ∞, i.e. no learning: the valid neighbour nearest the goal (fewest
+    visits first when ``visits`` is given); action 0 when no neighbour is valid."""
+    q = jnp.zeros(6, jnp.float32)
+    if visits is None:
+        return tiebreak_by_distance(q, valid, distance, jnp.inf)
+    return tiebreak_with_visits(q, valid, distance, visits, jnp.inf)
+
+
+def _check_delta(delta: float | None) -> None:
+    if delta is not None and not (delta >= 0):  # also refuses NaN
+        raise ConfigError(f"delta (the tie-break's δ) must be ≥ 0 or inf, got {delta}")
+
+
+class _Carry(NamedTuple):
+    """What the rollout scan carries through one episode."""
+
+    state: core.EnvState
+    done: jax.Array
+    outcome: jax.Array
+    steps: jax.Array
+    agreements: jax.Array
+    visits: jax.Array
+    """int32 (R, C, A) visit counts of this episode ((1, 1, 1) and unused without memory)."""
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled_rollouts(
+    learner: LearnerConfig | None,
+    observation: ObservationConfig,
+    mdp: MDPConfig,
+    visit_memory: bool,
+) -> Callable[[Any, MapBank, jax.Array], tuple[jax.Array, ...]]:
+    """``run(params, bank, delta)``: one compiled scan of ``mdp.max_steps`` steps under vmap
+    over params (leading axis) and maps. ``learner`` None: the rule alone (no network).
+    Cached, so evaluating several policies or runs with one config compiles once."""
+
+    def choose(
+        q: jax.Array,
+        valid: jax.Array,
+        distance: jax.Array,
+        visits: jax.Array | None,
+        delta: jax.Array,
+    ) -> jax.Array:
+        if learner is None:
+            return rule_action(valid, distance, visits)
+        if not learner.tiebreak:
+            return jnp.argmax(q).astype(jnp.int32)
+        if visits is None:
+            return tiebreak_by_distance(q, valid, distance, delta)
+        return tiebreak_with_visits(q, valid, distance, visits, delta)
+
+    def one(p: Any, bank: MapBank, m: jax.Array, delta: jax.Array) -> tuple[jax.Array, ...]:
+        envp = core.EnvParams(bank.occupancy[m], bank.start[m], bank.goal[m])
+        grid_shape = bank.occupancy.shape[1:]
+
+        def body(c: _Carry, _: None) -> tuple[_Carry, jax.Array]:
+            cells, valid = neighbours(bank, m, c.state.position)
+            distance = goal_distances(cells, bank.goal[m])
+            visits = None
+            if visit_memory:
+                seen = jnp.clip(cells, 0, jnp.asarray(grid_shape) - 1)
+                visits = c.visits[seen[:, 0], seen[:, 1], seen[:, 2]]
+            if learner is None:
+                q = jnp.zeros(6, jnp.float32)
+            else:
+                q = apply_mlp(p, observe(envp, c.state.position, observation))
+            action = choose(q, valid, distance, visits, delta)
+            agrees = action == rule_action(valid, distance, visits)
+            res = core.step(envp, c.state, action, mdp)
+            live = ~c.done
+            new_state = jax.tree.map(lambda a, b: jnp.where(live, a, b), res.state, c.state)
+            pos = new_state.position
+            visits_after = c.visits
+            if visit_memory:
+                visits_after = c.visits.at[pos[0], pos[1], pos[2]].add(live.astype(jnp.int32))
+            carry = _Carry(
+                state=new_state,
+                done=c.done | res.terminated,
+                outcome=jnp.where(
+                    live & res.terminated,
+                    jnp.where(res.outcome == core.OUTCOME_GOAL, 0, 1),
+                    c.outcome,
+                ),
+                steps=c.steps + live.astype(jnp.int32),
+                agreements=c.agreements + (live & agrees).astype(jnp.int32),
+                visits=visits_after,
+            )
+            return carry, pos
+
+        start = envp.start.astype(jnp.int32)
+        visits0 = jnp.zeros(grid_shape if visit_memory else (1, 1, 1), jnp.int32)
+        if visit_memory:
+            visits0 = visits0.at[start[0], start[1], start[2]].set(1)
+        init = _Carry(
+            core.reset(envp), jnp.bool_(False), jnp.int32(2), jnp.int32(0), jnp.int32(0), visits0
+        )
+        last, positions = jax.lax.scan(body, init, None, mdp.max_steps)
+        path = jnp.concatenate([start[None], positions], axis=0)
+        return last.outcome, last.steps, path, last.agreements
+
+    def run(params: Any, bank: MapBank, delta: jax.Array) -> tuple[jax.Array, ...]:
+        maps = jnp.arange(bank.occupancy.shape[0])
+        return jax.vmap(lambda p: jax.vmap(lambda m: one(p, bank, m, delta))(maps))(params)
+
+    return jax.jit(run)
+
+
+def _rollouts(
+    learner: LearnerConfig | None,
+    observation: ObservationConfig,
+    mdp: MDPConfig,
+    params: Any,
+    bank: MapBank,
+    delta: float,
+    visit_memory: bool,
+) -> RolloutBatch:
+    run = _compiled_rollouts(learner, observation, mdp, visit_memory)
+    result = jax.device_get(run(params, bank, jnp.float32(delta)))
+    outcome, steps, paths, agreements = (np.asarray(x) for x in result)
+    return RolloutBatch(outcome, steps, paths, agreements)
+
+
+def greedy_rollouts(
+    params: QParams,
+    bank: MapBank,
+    config: TrainConfig,
+    *,
+    visit_memory: bool = False,
+    delta: float | None = None,
+) -> RolloutBatch:
     """Every seed's greedy episode on every map of ``bank``, in one compiled scan.
 
     Same rules as :func:`uavnav.learn.evaluate.greedy_rollout` (tie-break where the learner uses
     it; an episode ends at the goal, at an obstacle when that terminates, or after max_steps).
+
+    ``delta`` replaces the learner's tie-break δ (``inf``: the rule alone decides among the valid
+    actions). ``visit_memory`` ranks the tie-break's candidates by
+    :func:`~uavnav.learn.tiebreak.tiebreak_with_visits`: each episode counts the visits of every
+    cell, the start once at reset, then the cell the agent is in after each move, so a move that
+    leaves it in place (off the grid with ``out_of_grid="stay"``, or into an obstacle that does
+    not terminate) counts its cell again. (Such a move only happens as the tie-break's argmax
+    fallback, which then repeats until max_steps, so those counts never change a decision.)
+    The memory acts only where the tie-break does: a learner without it (``learner.tiebreak``
+    false) takes the argmax either way.
     """
-    lcfg, mcfg, ocfg = config.learner, config.mdp, config.observation
-    n_maps = bank.occupancy.shape[0]
+    _check_delta(delta)
+    lcfg = config.learner
+    d = lcfg.tiebreak_delta if delta is None else delta
+    memory = visit_memory and lcfg.tiebreak
+    return _rollouts(lcfg, config.observation, config.mdp, params, bank, d, memory)
 
-    def one(p: QParams, m: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
-        envp = core.EnvParams(bank.occupancy[m], bank.start[m], bank.goal[m])
 
-        def body(carry: tuple, _: None) -> tuple[tuple, jax.Array]:
-            state, done, outcome, steps = carry
-            q = apply_mlp(p, observe(envp, state.position, ocfg))
-            action = greedy_action(q, bank, m, state.position, lcfg)
-            res = core.step(envp, state, action, mcfg)
-            ended = ~done & res.terminated
-            code = jnp.where(res.outcome == core.OUTCOME_GOAL, 0, 1)
-            new_state = jax.tree.map(lambda a, b: jnp.where(done, b, a), res.state, state)
-            carry = (
-                new_state,
-                done | res.terminated,
-                jnp.where(ended, code, outcome),
-                steps + (~done).astype(jnp.int32),
-            )
-            return carry, new_state.position
-
-        init = (core.reset(envp), jnp.bool_(False), jnp.int32(2), jnp.int32(0))
-        (_, _, outcome, steps), positions = jax.lax.scan(body, init, None, mcfg.max_steps)
-        path = jnp.concatenate([envp.start[None].astype(jnp.int32), positions], axis=0)
-        return outcome, steps, path
-
-    maps = jnp.arange(n_maps)
-    run = jax.jit(jax.vmap(lambda p: jax.vmap(lambda m: one(p, m))(maps)))
-    outcome, steps, paths = jax.device_get(run(params))
-    return RolloutBatch(np.asarray(outcome), np.asarray(steps), np.asarray(paths))
+def rule_rollouts(bank: MapBank, mdp: MDPConfig, *, visit_memory: bool = False) -> RolloutBatch:
+    """The reference that involves no learning: :func:`rule_action` at every step, on every map
+    (arrays of shape (1, M)); ``visit_memory`` as in :func:`greedy_rollouts`."""
+    dummy = jnp.zeros(1)  # one "seed", no network
+    return _rollouts(None, ObservationConfig(), mdp, dummy, bank, math.inf, visit_memory)
 
 
 # -- evaluation -------------------------------------------------------------------------------
 
+#: Label suffix of a row evaluated with the per-episode visit memory.
+MEMORY_SUFFIX = " + visit memory"
+
+#: Label of the reference rows that involve no learning (δ = ∞: nearest valid neighbour).
+RULE_LABEL = "rule only"
+
 
 def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """Rates of each outcome and the distribution of steps / A* steps over successful episodes."""
+    """Rates of each outcome, the distribution of steps / A* steps over successful episodes and,
+    when the records count them, the share of moves the rule alone would also have made."""
     n = len(records)
     ratios = np.array([r["ratio"] for r in records if r["outcome"] == "goal"], dtype=float)
     out: dict[str, Any] = {"episodes": n}
@@ -480,20 +641,17 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
         }
     else:
         out["ratio"] = None
+    if records and all("rule_agreements" in r for r in records):
+        moves = sum(r["steps"] for r in records)
+        out["rule_agreement"] = sum(r["rule_agreements"] for r in records) / moves
     return out
 
 
-def _policy_records(
-    policy: Policy, grids: list[GridMap], seeds: list[int], astar_steps: list[int]
+def _records(
+    batch: RolloutBatch, train_seeds: list[int | None], seeds: list[int], astar_steps: list[int]
 ) -> list[dict[str, Any]]:
-    if policy.config.observation.kind == "onehot" and grids[0].shape != policy.train_shape:
-        raise MapError(
-            f"{policy.run_dir} uses onehot observations of a {policy.train_shape} grid; "
-            f"held-out maps of shape {grids[0].shape} cannot be encoded"
-        )
-    batch = greedy_rollouts(policy.params, map_bank(grids), policy.config)
     records = []
-    for s, seed in enumerate(policy.config.seeds):
+    for s, seed in enumerate(train_seeds):
         for m, map_seed in enumerate(seeds):
             outcome = OUTCOME_NAMES[int(batch.outcome[s, m])]
             steps = int(batch.steps[s, m])
@@ -505,9 +663,80 @@ def _policy_records(
                     "steps": steps,
                     "astar_steps": astar_steps[m],
                     "ratio": steps / astar_steps[m] if outcome == "goal" else None,
+                    "rule_agreements": int(batch.rule_agreements[s, m]),
                 }
             )
     return records
+
+
+def _check_encodable(policy: Policy, grids: list[GridMap]) -> None:
+    if policy.config.observation.kind == "onehot" and grids[0].shape != policy.train_shape:
+        raise MapError(
+            f"{policy.run_dir} uses onehot observations of a {policy.train_shape} grid; "
+            f"held-out maps of shape {grids[0].shape} cannot be encoded"
+        )
+
+
+def _delta_record(delta: float) -> float | None:
+    """δ as JSON: a number, or null for ∞."""
+    return float(delta) if math.isfinite(delta) else None
+
+
+def _policy_rows(
+    policy: Policy,
+    bank: MapBank,
+    seeds: list[int],
+    astar_steps: list[int],
+    delta: float | None,
+) -> list[dict[str, Any]]:
+    """The policy's row and, when it uses the tie-break, its row with the visit memory."""
+    lcfg = policy.config.learner
+    d = lcfg.tiebreak_delta if delta is None else delta
+    label = policy.label if delta is None or not lcfg.tiebreak else f"{policy.label} (δ {d:g})"
+    rows = []
+    for memory in (False, True) if lcfg.tiebreak else (False,):
+        batch = greedy_rollouts(policy.params, bank, policy.config, visit_memory=memory, delta=d)
+        records = _records(batch, list(policy.config.seeds), seeds, astar_steps)
+        rows.append(
+            {
+                "label": label + (MEMORY_SUFFIX if memory else ""),
+                "decides": "network",
+                "run": str(policy.run_dir),
+                "kind": policy.kind,
+                "variant": policy.config.variant,
+                "observation": to_dict(policy.config.observation),
+                "seeds": list(policy.config.seeds),
+                "tiebreak": lcfg.tiebreak,
+                "tiebreak_delta": _delta_record(d) if lcfg.tiebreak else None,
+                "visit_memory": memory,
+                "summary": summarize(records),
+                "episodes": records,
+            }
+        )
+    return rows
+
+
+def _rule_rows(
+    bank: MapBank, mdp: MDPConfig, seeds: list[int], astar_steps: list[int]
+) -> list[dict[str, Any]]:
+    """The two rows that involve no learning: the rule alone, without and with the memory."""
+    rows = []
+    for memory in (False, True):
+        batch = rule_rollouts(bank, mdp, visit_memory=memory)
+        records = _records(batch, [None], seeds, astar_steps)
+        rows.append(
+            {
+                "label": RULE_LABEL + (MEMORY_SUFFIX if memory else ""),
+                "decides": "rule",
+                "run": None,
+                "tiebreak": True,
+                "tiebreak_delta": None,
+                "visit_memory": memory,
+                "summary": summarize(records),
+                "episodes": records,
+            }
+        )
+    return rows
 
 
 def evaluate_checkpoint(
@@ -517,15 +746,21 @@ def evaluate_checkpoint(
     *,
     baseline: str | Path | None = None,
     seed_base: int = HELD_OUT_SEED_BASE,
+    delta: float | None = None,
 ) -> dict[str, Any]:
     """Greedy success and path length of a run's policy on ``count`` maps it never saw.
 
     ``map_spec``: a RandomMapConfig YAML or ``key=value,…`` overrides of the run's training map
-    config (None: the training distribution itself, on held-out seeds). The table also holds
-    A* (ratio 1 by definition) and, with ``baseline``, another run's policy on the same maps.
+    config (None: the training distribution itself, on held-out seeds). Rows (``policies``):
+    A* (ratio 1 by definition); the run's policy, plain and (when it uses the tie-break) with
+    the per-episode visit memory; the same for ``baseline``, another run's policy on the same
+    maps; and the two references without learning, the rule alone (δ = ∞) without and with the
+    memory. ``delta`` overrides every tie-break learner's δ (``inf``: only the rule decides),
+    to show how much the learned Q decides.
     """
     from uavnav.plan.astar import astar
 
+    _check_delta(delta)
     run = Path(run_dir)
     manifest = _read_manifest(run)
     train_maps = RandomMapConfig()
@@ -538,12 +773,16 @@ def evaluate_checkpoint(
     policies = [load_policy(run)]
     if baseline is not None:
         policies.append(load_policy(baseline))
+    for policy in policies:
+        _check_encodable(policy, grids)
     seeds = list(range(seed_base, seed_base + count))
     astar_steps = [astar(g).steps for g in grids]
+    bank = map_bank(grids)
     start = time.perf_counter()
     table = [
         {
             "label": "astar",
+            "decides": "planner",
             "run": None,
             "summary": summarize(
                 [
@@ -554,19 +793,8 @@ def evaluate_checkpoint(
         }
     ]
     for policy in policies:
-        records = _policy_records(policy, grids, seeds, astar_steps)
-        table.append(
-            {
-                "label": policy.label,
-                "run": str(policy.run_dir),
-                "kind": policy.kind,
-                "variant": policy.config.variant,
-                "observation": to_dict(policy.config.observation),
-                "seeds": list(policy.config.seeds),
-                "summary": summarize(records),
-                "episodes": records,
-            }
-        )
+        table += _policy_rows(policy, bank, seeds, astar_steps, delta)
+    table += _rule_rows(bank, policies[0].config.mdp, seeds, astar_steps)
     return {
         "run": str(run),
         "maps": {
@@ -575,9 +803,19 @@ def evaluate_checkpoint(
             "seeds": [seed_base, seed_base + count],
             "astar_steps": astar_steps,
         },
+        "delta": None if delta is None else _delta_record(delta),
+        "delta_overridden": delta is not None,
         "policies": table,
         "seconds": round(time.perf_counter() - start, 3),
     }
+
+
+def _row_style(row: dict[str, Any]) -> dict[str, Any]:
+    """Colour by what decides (the learner's colour, or black for the rule); dashed with memory."""
+    from uavnav.report.style import learner_color
+
+    colour = learner_color(row["variant"]) if row["decides"] == "network" else "#444444"
+    return {"color": colour, "linestyle": "--" if row.get("visit_memory") else "-"}
 
 
 def write_evaluation(result: dict[str, Any], out: str | Path) -> tuple[Path, Path]:
@@ -587,26 +825,34 @@ def write_evaluation(result: dict[str, Any], out: str | Path) -> tuple[Path, Pat
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from uavnav.report.style import DPI, learner_color
+    from uavnav.io import atomic_path
+    from uavnav.report.style import DPI
 
     out = Path(out)
     write_json(out, result)
-    learned = [p for p in result["policies"] if p["label"] != "astar"]
-    fig, (ax_ratio, ax_out) = plt.subplots(1, 2, figsize=(12, 4.5))
-    for p in learned:
-        ratios = [e["ratio"] for e in p["episodes"] if e["ratio"] is not None]
-        if ratios:
-            ax_ratio.hist(
+    rows = [p for p in result["policies"] if p["label"] != "astar"]
+    fig, (ax_ratio, ax_out) = plt.subplots(1, 2, figsize=(13, 5))
+    ratios_of = {
+        p["label"]: [e["ratio"] for e in p["episodes"] if e["ratio"] is not None] for p in rows
+    }
+    top = max([2.0] + [max(r) for r in ratios_of.values() if r])
+    bins = np.linspace(1.0, top, 21)
+    for p in rows:
+        if ratios_of[p["label"]]:
+            ratios = ratios_of[p["label"]]
+            ax_ratio.hist(  # as a share of all the row's episodes: rows differ in seeds
                 ratios,
-                bins=np.linspace(1.0, max(2.0, max(ratios)), 21),
-                alpha=0.6,
+                bins=bins,
+                weights=np.full(len(ratios), 1.0 / len(p["episodes"])),
+                histtype="step",
+                linewidth=1.8,
                 label=p["label"],
-                color=learner_color(p["variant"]),
+                **_row_style(p),
             )
-    ax_ratio.axvline(1.0, color="black", linestyle="--", label="A*")
+    ax_ratio.axvline(1.0, color="black", linestyle=":", label="A*")
     ax_ratio.set_xlabel("greedy steps / A* steps (successful episodes)")
-    ax_ratio.set_ylabel("episodes")
-    ax_ratio.legend()
+    ax_ratio.set_ylabel("fraction of the row's episodes")
+    ax_ratio.legend(fontsize="small")
     labels = [p["label"] for p in result["policies"]]
     bottom = np.zeros(len(labels))
     for name, key, colour in (
@@ -617,13 +863,20 @@ def write_evaluation(result: dict[str, Any], out: str | Path) -> tuple[Path, Pat
         values = np.array([p["summary"][key] for p in result["policies"]])
         ax_out.bar(labels, values, bottom=bottom, color=colour, label=name)
         bottom += values
+    for i, p in enumerate(result["policies"]):
+        agree = p["summary"].get("rule_agreement")
+        if agree is not None and p["decides"] == "network":
+            ax_out.text(
+                i, 0.02, f"moves as rule\n{100 * agree:.1f} %", ha="center", fontsize="x-small"
+            )
     ax_out.set_ylim(0, 1)
     ax_out.set_ylabel(f"fraction of {result['maps']['count']} held-out maps × seeds")
-    ax_out.legend()
+    ax_out.tick_params(axis="x", labelrotation=30, labelsize="small")
+    for tick in ax_out.get_xticklabels():
+        tick.set_horizontalalignment("right")
+    ax_out.legend(fontsize="small")
     fig.tight_layout()
     png = out.with_suffix(".png")
-    from uavnav.io import atomic_path
-
     with atomic_path(png) as tmp:
         fig.savefig(tmp, dpi=DPI)
     plt.close(fig)

@@ -7,6 +7,9 @@ the lowest action index, so the rule is deterministic.
 
 The same function picks the greedy action, the action whose value forms the TD target, and
 hence (through the TD error) the PER priority.
+
+:func:`tiebreak_with_visits` is an evaluation-time variant (used by held-out evaluation with
+``visit_memory``): the same candidates, ranked by visits in the current episode before distance.
 """
 
 from __future__ import annotations
@@ -38,4 +41,28 @@ def tiebreak_by_distance(
     near = q >= jnp.max(q) - delta
     candidates = near & valid
     best = jnp.argmin(jnp.where(candidates, distance, jnp.inf))
+    return jnp.where(jnp.any(candidates), best, jnp.argmax(q)).astype(jnp.int32)
+
+
+def tiebreak_with_visits(
+    q: jax.Array,
+    valid: jax.Array,
+    distance: jax.Array,
+    visits: jax.Array,
+    delta: float | jax.Array,
+) -> jax.Array:
+    """The rule with a per-episode visit memory: among the valid near-optimal actions, take the
+    one whose next cell was visited least often in this episode, then the one nearest the goal.
+
+    A memoryless greedy policy that walks into a dead end steps out and back in forever; counting
+    visits makes the way it came look worse than a fresh cell, so it tries another. Keys are
+    compared exactly (visit counts first, then distances), full ties go to the lowest action
+    index, and with no valid near-optimal action it falls back to the plain argmax, as
+    :func:`tiebreak_by_distance` does. ``visits`` (6,) counts the next cells' visits; entries of
+    invalid actions are ignored.
+    """
+    candidates = (q >= jnp.max(q) - delta) & valid
+    counts = jnp.where(candidates, visits, jnp.iinfo(jnp.int32).max).astype(jnp.int32)
+    fewest = candidates & (counts == jnp.min(counts))
+    best = jnp.argmin(jnp.where(fewest, distance, jnp.inf))
     return jnp.where(jnp.any(candidates), best, jnp.argmax(q)).astype(jnp.int32)

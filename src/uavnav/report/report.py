@@ -72,8 +72,39 @@ def improvement_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _fmt_ratio(v: Any) -> str:
+    return "n/a" if v is None else f"{v:.3f}"
+
+
+def _who_decides_table(policies: list[dict[str, Any]]) -> list[str]:
+    """Tail of the ratio distribution and the share of moves the rule alone would also make."""
+    rows = [p for p in policies if p["summary"].get("rule_agreement") is not None]
+    if not rows:
+        return []
+    lines = [
+        "| policy | tie-break δ | visit memory | steps / A* p90 | moves as the rule % |",
+        "|---|---|---|---|---|",
+    ]
+    for p in rows:
+        s = p["summary"]
+        if not p.get("tiebreak"):
+            delta = "none (argmax)"
+        else:
+            delta = "∞" if p.get("tiebreak_delta") is None else f"{p['tiebreak_delta']:g}"
+        lines.append(
+            f"| {p['label']} | {delta} | {'yes' if p.get('visit_memory') else 'no'} | "
+            f"{_fmt_ratio((s.get('ratio') or {}).get('p90'))} | "
+            f"{100 * s['rule_agreement']:.0f} |"
+        )
+    return [*lines, ""]
+
+
 def generalisation_section(root: Path) -> list[str]:
-    """Held-out-map results of a generalist checkpoint (``generalist.json``), when present."""
+    """Held-out-map results of a generalist checkpoint (``generalist.json``), when present.
+
+    One row per entry of ``policies`` (A*, each policy plain and with the visit memory, the
+    rule-only references), so the report shows what ``uavnav evaluate`` printed.
+    """
     path = root / "generalist.json"
     if not path.is_file():
         return []
@@ -90,16 +121,29 @@ def generalisation_section(root: Path) -> list[str]:
     for policy in result["policies"]:
         s = policy["summary"]
         r = s.get("ratio") or {}
-
-        def fmt(v: Any) -> str:
-            return "n/a" if v is None else f"{v:.3f}"
-
         lines.append(
             f"| {policy['label']} | {100 * s['success_rate']:.0f} | "
             f"{100 * s['collision_rate']:.0f} | {100 * s['timeout_rate']:.0f} | "
-            f"{fmt(r.get('mean'))} | {fmt(r.get('median'))} | {fmt(r.get('max'))} |"
+            f"{_fmt_ratio(r.get('mean'))} | {_fmt_ratio(r.get('median'))} | "
+            f"{_fmt_ratio(r.get('max'))} |"
         )
     lines.append("")
+    lines += _who_decides_table(result["policies"])
+    labels = [p["label"] for p in result["policies"]]
+    if any(label.endswith("visit memory") for label in labels):
+        lines += [
+            "*+ visit memory*: among the tie-break's valid near-optimal actions the greedy policy "
+            "prefers the next cell it has visited least often in this episode, then the one "
+            "nearest the goal (without it a memoryless policy can cycle in a dead end). "
+            "*rule only*: no learning; the valid neighbour nearest the goal (tie-break with "
+            "δ = ∞). *moves as the rule*: the share of moves in which a policy took the action "
+            "the rule alone would have taken; near 100 % means the tie-break, not the learned "
+            "Q, made the decisions.",
+            "",
+        ]
+    if result.get("delta_overridden"):
+        d = result.get("delta")
+        lines += [f"Tie-break δ overridden at evaluation: {'∞' if d is None else d}.", ""]
     if (root / "generalist.png").is_file():
         lines += ["![generalist](generalist.png)", ""]
     return lines
