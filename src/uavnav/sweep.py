@@ -358,7 +358,9 @@ def run_ray(
     todo = [c for c in cells if not cell_done(out / "cells" / c.name)]
     if not todo:
         return
-    by_name = {c.name: c for c in todo}
+    # Every cell, not only the unfinished ones: a restored experiment reruns the trials that
+    # were running at the crash, whose cells may have finished on disk (run_cell then returns).
+    by_name = {c.name: c for c in cells}
     cells_dir = (out / "cells").resolve()
     map_files = {}
     for label, grid in grids.items():

@@ -1,6 +1,11 @@
 from __future__ import annotations
 
 import csv
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -67,7 +72,7 @@ def test_cells_are_the_full_product_with_params_applied() -> None:
     assert {c.config.learner.replay for c in cells} == {"uniform", "prioritized"}
 
 
-def _tiny_sweep_file(tmp_path: Path) -> Path:
+def _tiny_sweep_file(tmp_path: Path, rates: tuple[float, ...] = (1e-3, 3e-4)) -> Path:
     generate(RandomMapConfig(shape=(5, 5, 2), density=0.1), 7).save(tmp_path / "tiny.npz")
     path = tmp_path / "sweep.yaml"
     path.write_text(
@@ -76,7 +81,7 @@ def _tiny_sweep_file(tmp_path: Path) -> Path:
                 "variants": ["dqn-er"],
                 "seeds": [0, 1],
                 "maps": [str(tmp_path / "tiny.npz")],
-                "grid": {"learner.learning_rate": [1e-3, 3e-4]},
+                "grid": {"learner.learning_rate": list(rates)},
                 "episodes": 6,
                 "set": TINY_SET,
             }
@@ -125,3 +130,34 @@ def test_tiny_sweep_on_local_ray_gives_the_same_table(tmp_path: Path) -> None:
     on_ray = run_sweep(load_sweep(config), tmp_path / "ray", backend="ray")
     assert on_ray == local  # same cells, same seeds: the same numbers
     assert (tmp_path / "ray" / "ray").is_dir()  # the Tune experiment, restorable
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not ray_available(), reason="ray[tune] (uavnav[ray] extra) is not installed")
+def test_a_killed_ray_sweep_is_restored_and_gives_the_same_table(tmp_path: Path) -> None:
+    # Kill the whole sweep (driver and its local Ray cluster) once a first cell has finished
+    # and Tune has saved a restorable experiment; rerunning restores it (Tuner.restore) and the
+    # table equals a local run's.
+    from ray import tune
+
+    config = _tiny_sweep_file(tmp_path, rates=(1e-3, 5e-4, 3e-4, 2e-4, 1e-4, 5e-5))
+    local = run_sweep(load_sweep(config), tmp_path / "local")
+    out = tmp_path / "ray"
+    script = (
+        "from uavnav.sweep import load_sweep, run_sweep; "
+        f"run_sweep(load_sweep({str(config)!r}), {str(out)!r}, backend='ray')"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while not (
+            list(out.glob("cells/*/eval.json")) and tune.Tuner.can_restore(str(out / "ray"))
+        ):
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            assert time.monotonic() < deadline, "no finished cell within 240 s"
+            time.sleep(0.2)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert len(list(out.glob("cells/*/eval.json"))) < len(sweep_cells(load_sweep(config))[0])
+    assert run_sweep(load_sweep(config), out, backend="ray") == local
