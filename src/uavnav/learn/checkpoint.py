@@ -38,7 +38,9 @@ def load_state(path: str | os.PathLike[str], like: T) -> T:
     with np.load(path) as data:
         if len(data.files) != len(leaves):
             raise RunFolderError(
-                f"checkpoint {path} has {len(data.files)} arrays, this config needs {len(leaves)}"
+                f"checkpoint {path} has {len(data.files)} arrays, this config needs {len(leaves)} "
+                "(a checkpoint of another config, or of another uavnav version: 0.2.0 changed "
+                "the replay layout)"
             )
         restored = []
         for i, leaf in enumerate(leaves):
