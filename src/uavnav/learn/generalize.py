@@ -45,9 +45,22 @@ training seeds (``--seeds 2``, 89 s) give the same picture: 83.5 % plain (84 and
 So the visit memory removes every failure (the memoryless policy cycled in dead ends) and meets
 the issue's goal (≥ 90 % success, mean steps within 10 % of A*), but at the default δ = 20 the
 geometric rule, not the learned Q, makes nearly every decision: the rule alone does as well,
-and where Q does decide (δ 5) it does worse. Earlier runs (not re-measured): 512 maps with
-learning rate 5e-4, 83 %; the plain proposed switches (no shaping, patch radius 2, 4000
-episodes), 1 %.
+and where Q does decide (δ 5) it does worse.
+
+The paper's claim that L2 helps the agent generalise, tested where the learned values decide
+(δ 5; two seeds each, ``train-generalist --seeds 2 --set train.learner.l2=λ``, 100 held-out
+maps; success plain / with visit memory, per seed in brackets)::
+
+    λ = 0       24.5 % (23, 26)    65.0 % (60, 70)
+    λ = 1e-4    23.5 % (17, 30)    71.5 % (64, 79)      the default (assumed, as on one map)
+    λ = 1e-3    37.5 % (41, 34)    78.0 % (80, 76)
+    λ = 1e-2    10.5 % (3, 18)     38.5 % (28, 49)
+
+A moderate penalty (1e-3) helped on both seeds and a strong one hurt; at δ 20 every λ gave
+83.5–85 % plain and 100 % with the memory. Two seeds are a hint, not a result.
+
+Earlier runs (not re-measured): 512 maps with learning rate 5e-4, 83 %; the plain proposed
+switches (no shaping, patch radius 2, 4000 episodes), 1 %.
 """
 
 from __future__ import annotations
