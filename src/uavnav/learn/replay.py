@@ -189,13 +189,19 @@ def _refresh_sums(state: ReplayState, priority: jax.Array, slots: jax.Array) -> 
 
 
 def _descend(children: jax.Array, u: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """For each row of child masses (B, n) and target mass u (B,): the child holding u, and u
-    measured from that child's start. Empty children (mass 0) sit at the end of a node and are
-    never chosen, even when rounding puts u at the very end."""
+    """For each row of child masses (B, n) — or one row (n,) shared by all draws — and target
+    mass u (B,): the child holding u, and u measured from that child's start. Empty children
+    (mass 0) sit at the end of a node and are never chosen, even when rounding puts u at the
+    very end."""
     cum = prefix_sum(children)
+    if children.ndim == 1:  # the top level: one prefix for every draw
+        cum, children = cum[None, :], children[None, :]
     k = jnp.sum(cum <= u[:, None], axis=1)
     k = jnp.clip(k, 0, jnp.maximum(jnp.sum(children > 0, axis=1) - 1, 0))
-    before = jnp.take_along_axis(cum - children, k[:, None], axis=1)[:, 0]
+    start = cum - children
+    before = (
+        start[0, k] if start.shape[0] == 1 else jnp.take_along_axis(start, k[:, None], axis=1)[:, 0]
+    )
     return k.astype(jnp.int32), u - before
 
 
@@ -247,7 +253,7 @@ def sample_prioritized_from(state: ReplayState, u: jax.Array, beta: jax.Array | 
     block, per_group = state.priority.shape[0] // n_blocks, n_blocks // n_groups
     total = pairwise_sum(state.group_sum)
     mass = (jnp.arange(batch_size) + u) / batch_size * total
-    group, mass = _descend(jnp.broadcast_to(state.group_sum, (batch_size, n_groups)), mass)
+    group, mass = _descend(state.group_sum, mass)
     blocks = state.block_sum.reshape(n_groups, per_group)[group]
     sub, mass = _descend(blocks, mass)
     blk = group * per_group + sub
