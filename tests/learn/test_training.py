@@ -176,3 +176,25 @@ def test_shaping_is_in_the_learning_signal_only(first_chunk: TrainState) -> None
     env_reward = np.where(data.goal[:n], 100.0, -1.0)  # no obstacles on this map
     np.testing.assert_allclose(data.reward[:n], env_reward + gamma * phi_next - phi, atol=1e-4)
     assert np.any(np.abs(data.reward[:n] - np.round(data.reward[:n])) > 0.01)
+
+
+def test_learning_every_second_step_is_exact_alone_batched_and_chunked() -> None:
+    # train_every > 1 puts the update under a batch-level cond (skipped, unmasked or masked
+    # by which seeds update): every path must give each seed the same bits.
+    cfg = train_config(
+        "proposed",
+        overrides=[*TINY_OVERRIDES, "observation.kind=onehot", "learner.train_every=2"],
+        episodes=40,
+        seeds=list(SEEDS),
+    )
+    trainer = make_train(cfg, map_bank(empty_grid()))
+    batch = trainer.run_until(trainer.init(seed_keys(SEEDS)), jnp.int32(40))
+    alone = trainer.run_until(trainer.init(seed_keys([SEEDS[1]])), jnp.int32(40))
+    solo, batched = metrics_of(alone, 0), metrics_of(batch, 1)
+    for name in batched:
+        np.testing.assert_array_equal(solo[name], batched[name], err_msg=f"metric {name}")
+    assert np.all(np.isfinite(batched["loss"][-10:]))  # it did learn
+    # Chunks whose ends freeze different seeds at different times (the masked branch).
+    chunked = trainer.run_until(trainer.init(seed_keys(SEEDS)), jnp.int32(13))
+    chunked = trainer.run_until(chunked, jnp.int32(40))
+    assert_trees_equal(chunked, batch)

@@ -109,6 +109,32 @@ def _zero_totals() -> EpisodeTotals:
     return EpisodeTotals(z, jnp.int32(0), z, jnp.int32(0), z)
 
 
+class Acted(NamedTuple):
+    """What a seed's acting phase hands to learning and bookkeeping."""
+
+    key: jax.Array
+    u: jax.Array
+    """Uniforms of this step: exploration, random action, next map, replay draws."""
+    q: jax.Array
+    eps: jax.Array
+    res: core.StepResult
+    item: rb.Transition
+    replay: rb.ReplayState | None
+    """The buffer with this step's transition inserted."""
+    do_update: jax.Array
+
+
+class Learned(NamedTuple):
+    """What a seed's learning phase changes."""
+
+    params: QParams
+    target_params: QParams
+    opt_state: optax.OptState
+    replay: rb.ReplayState | None
+    updates: jax.Array
+    td_loss: jax.Array
+
+
 @dataclass(frozen=True)
 class Trainer:
     """The compiled functions of one configuration (see module docstring)."""
@@ -206,7 +232,11 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             metrics=EpisodeMetrics(nan, nan, nan, nan, nan, nan),
         )
 
-    def step(ts: TrainState, active: jax.Array) -> TrainState:
+    # A loop iteration is three vmapped phases: ``act`` (ε-greedy step, store the transition),
+    # ``learn`` (one gradient update on a replayed batch, see ``learn_batch``) and ``record``
+    # (episode bookkeeping).
+
+    def act(ts: TrainState, active: jax.Array) -> Acted:
         # One random draw per step: exploration, random action, next map, replay sampling.
         key, k_step = jax.random.split(ts.key)
         u = jax.random.uniform(k_step, (3 + batch_size,))
@@ -248,26 +278,28 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             next_valid=next_valid,
             next_distance=next_distance,
         )
-
-        # -- learn -------------------------------------------------------------------------
         steps_done = ts.total_steps + 1
         do_update = (
             active & (steps_done >= lcfg.learning_starts) & (steps_done % lcfg.train_every == 0)
         )
-        replay = ts.replay
+        replay = ts.replay if lcfg.replay == "none" else rb.insert(ts.replay, item, active)
+        return Acted(key, u, q, eps, res, item, replay, do_update)
+
+    def learn(ts: TrainState, acted: Acted, masked: bool) -> Learned:
+        """One update; with ``masked``, a no-op (old values kept) where ``do_update`` is off."""
+        replay = acted.replay
         if lcfg.replay == "none":
-            data = jax.tree.map(lambda x: x[None], item)
+            data = jax.tree.map(lambda x: x[None], acted.item)
             weight = jnp.ones((1,), jnp.float32)
             index = None
         else:
-            replay = rb.insert(replay, item, active)
             if lcfg.replay == "uniform":
-                batch = rb.sample_uniform_from(replay, u[3:])
+                batch = rb.sample_uniform_from(replay, acted.u[3:])
             else:
                 beta = lcfg.per_beta + (1.0 - lcfg.per_beta) * jnp.minimum(
                     ts.episode.astype(jnp.float32) / episodes, 1.0
                 )
-                batch = rb.sample_prioritized_from(replay, u[3:], beta)
+                batch = rb.sample_prioritized_from(replay, acted.u[3:], beta)
             data, weight, index = batch.data, batch.weight, batch.index
         targets = td_targets(
             ts.target_params,
@@ -283,33 +315,72 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         (_, info), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             ts.params, ts.target_params, data.obs, data.action, targets, weight, lcfg
         )
-        deltas, new_opt = optimizer.update(grads, ts.opt_state, ts.params)
-        new_params = optax.apply_updates(ts.params, deltas)
-        params = _where(do_update, new_params, ts.params)
-        opt_state = _where(do_update, new_opt, ts.opt_state)
+        deltas, opt_state = optimizer.update(grads, ts.opt_state, ts.params)
+        params = optax.apply_updates(ts.params, deltas)
+        do_update = acted.do_update
+        if masked:
+            params = _where(do_update, params, ts.params)
+            opt_state = _where(do_update, opt_state, ts.opt_state)
         if lcfg.replay == "prioritized":
             bonus = lcfg.goal_bonus * data.goal.astype(jnp.float32) if lcfg.goal_emphasis else 0.0
             replay = rb.update_priorities(
-                replay, index, info.td_error, lcfg.per_alpha, lcfg.per_eps, bonus, do_update
+                replay,
+                index,
+                info.td_error,
+                lcfg.per_alpha,
+                lcfg.per_eps,
+                bonus,
+                do_update if masked else True,
             )
-        updates = ts.updates + do_update.astype(jnp.int32)
-        if lcfg.tau >= 1.0:
-            sync = do_update & (updates % lcfg.target_update == 0)
-            target_params = _where(sync, params, ts.target_params)
-        else:
+        updates = ts.updates + (do_update.astype(jnp.int32) if masked else 1)
+        if lcfg.tau < 1.0:
             mixed = jax.tree.map(
                 lambda p, t: lcfg.tau * p + (1.0 - lcfg.tau) * t, params, ts.target_params
             )
-            target_params = _where(do_update, mixed, ts.target_params)
+            target_params = _where(do_update, mixed, ts.target_params) if masked else mixed
+        else:
+            target_params = ts.target_params  # hard copies: see ``sync_targets``
+        return Learned(params, target_params, opt_state, replay, updates, info.td_loss)
 
-        # -- episode bookkeeping -------------------------------------------------------------
+    def skip_learning(ts: TrainState, acted: Acted) -> Learned:
+        return Learned(
+            ts.params, ts.target_params, ts.opt_state, acted.replay, ts.updates, jnp.float32(0.0)
+        )
+
+    def learn_batch(ts: TrainState, acted: Acted) -> Learned:
+        """``learn`` for every seed. With ``train_every`` > 1 most steps do not learn, so the
+        update sits under a batch-level ``lax.cond``: skipped when no seed updates, unmasked
+        when all do. With ``train_every`` = 1 (the paper's setting) it runs masked: there the
+        cond's copies were measured to cost more than the masks they save."""
+        do = acted.do_update
+        masked = jax.vmap(lambda t, a: learn(t, a, masked=True))
+        if lcfg.train_every == 1:
+            learned = masked(ts, acted)
+        else:
+            unmasked = jax.vmap(lambda t, a: learn(t, a, masked=False))
+            learned = jax.lax.cond(
+                jnp.all(do),
+                unmasked,
+                lambda t, a: jax.lax.cond(jnp.any(do), masked, jax.vmap(skip_learning), t, a),
+                ts,
+                acted,
+            )
+        if lcfg.tau >= 1.0:  # hard copy every ``target_update`` updates
+            sync = do & (learned.updates % lcfg.target_update == 0)
+            learned = learned._replace(
+                target_params=jax.vmap(_where)(sync, learned.params, learned.target_params)
+            )
+        return learned
+
+    def record(ts: TrainState, acted: Acted, learned: Learned, active: jax.Array) -> TrainState:
+        res, do_update = acted.res, acted.do_update
         t = ts.totals
         totals = EpisodeTotals(
             reward=t.reward + res.reward,
             steps=t.steps + 1,
-            loss_sum=t.loss_sum + jnp.where(do_update, info.td_loss, 0.0),
+            loss_sum=t.loss_sum + jnp.where(do_update, learned.td_loss, 0.0),
             loss_count=t.loss_count + do_update.astype(jnp.int32),
-            q_sum=t.q_sum + jnp.max(q),
+            q_sum=t.q_sum + jnp.max(acted.q),
         )
         done = res.terminated | res.truncated
         finish = active & done
@@ -320,42 +391,50 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             loss=jnp.where(
                 totals.loss_count > 0, totals.loss_sum / jnp.maximum(totals.loss_count, 1), jnp.nan
             ),
-            epsilon=eps,
+            epsilon=acted.eps,
             success=(res.outcome == core.OUTCOME_GOAL).astype(jnp.float32),
             mean_q=totals.q_sum / totals.steps,
         )
         metrics = jax.tree.map(
             lambda arr, v: arr.at[row].set(jnp.where(finish, v, arr[row])), ts.metrics, values
         )
+        m = ts.map_index
+        u = acted.u
         next_map = jnp.minimum((u[2] * n_maps).astype(jnp.int32), n_maps - 1) if n_maps > 1 else m
         env = _where(done, core.reset(_env_params(bank, next_map)), res.state)
         return TrainState(
-            params=params,
-            target_params=target_params,
-            opt_state=opt_state,
-            replay=replay,
+            params=learned.params,
+            target_params=learned.target_params,
+            opt_state=learned.opt_state,
+            replay=learned.replay,
             env=_where(active, env, ts.env),
             map_index=jnp.where(active & done, next_map, m),
-            key=jnp.where(active, key, ts.key),
+            key=jnp.where(active, acted.key, ts.key),
             total_steps=ts.total_steps + active.astype(jnp.int32),
-            updates=updates,
+            updates=learned.updates,
             episode=ts.episode + finish.astype(jnp.int32),
             totals=_where(active, _where(done, _zero_totals(), totals), ts.totals),
             metrics=metrics,
         )
 
+    def step_all(ts: TrainState, active: jax.Array) -> TrainState:
+        """One loop iteration of every seed (``active`` (S,): which seeds still run)."""
+        acted = jax.vmap(act)(ts, active)
+        learned = learn_batch(ts, acted)
+        return jax.vmap(record)(ts, acted, learned, active)
+
     def run_until(state: TrainState, target: jax.Array) -> TrainState:
         target = jnp.minimum(target, episodes)
 
         def body(ts: TrainState) -> TrainState:
-            return jax.vmap(lambda s: step(s, s.episode < target))(ts)
+            return step_all(ts, ts.episode < target)
 
         return jax.lax.while_loop(lambda ts: jnp.any(ts.episode < target), body, state)
 
     def advance(state: TrainState, iterations: jax.Array) -> TrainState:
         def body(carry: tuple[jax.Array, TrainState]) -> tuple[jax.Array, TrainState]:
             i, ts = carry
-            return i + 1, jax.vmap(lambda s: step(s, s.episode < episodes))(ts)
+            return i + 1, step_all(ts, ts.episode < episodes)
 
         def cond(carry: tuple[jax.Array, TrainState]) -> jax.Array:
             i, ts = carry
