@@ -38,9 +38,11 @@ proposed, δ 5                   17 %    83 %      1.113 / 1.100 / 1.209        
 proposed, δ 5 + visit memory    64 %    36 %      1.546 / 1.392 / 2.225        35.0 %
 =============================== ======= ========= ============================ ==========
 
-No row collided. With ``--delta inf`` both policy rows equal the rule rows exactly. Two
-training seeds (``--seeds 2``, 89 s) give the same picture: 83.5 % plain (84 and 83 per seed),
-100 % with the memory (mean 1.063), moves as the rule 97.7 % / 99.8 %; at δ 5: 23.5 % and 71.5 %.
+Since training skips the updates ``train_every`` leaves out (instead of masking them), the same
+run takes 55 s and ends in a bit-identical checkpoint. No row collided. With ``--delta inf``
+both policy rows equal the rule rows exactly. Two training seeds (``--seeds 2``, 89 s) give the
+same picture: 83.5 % plain (84 and 83 per seed), 100 % with the memory (mean 1.063), moves as
+the rule 97.7 % / 99.8 %; at δ 5: 23.5 % and 71.5 %.
 
 So the visit memory removes every failure (the memoryless policy cycled in dead ends) and meets
 the issue's goal (≥ 90 % success, mean steps within 10 % of A*), but at the default δ = 20 the
