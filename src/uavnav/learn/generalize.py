@@ -462,13 +462,23 @@ class RolloutBatch:
         memory) picks in that state; equal to ``steps`` when the learned Q never decided."""
 
 
+def _tiebreak(
+    q: jax.Array,
+    valid: jax.Array,
+    distance: jax.Array,
+    visits: jax.Array | None,
+    delta: float | jax.Array,
+) -> jax.Array:
+    """The paper's tie-break, ranked by visits first when ``visits`` is given."""
+    if visits is None:
+        return tiebreak_by_distance(q, valid, distance, delta)
+    return tiebreak_with_visits(q, valid, distance, visits, delta)
+
+
 def rule_action(valid: jax.Array, distance: jax.Array, visits: jax.Array | None) -> jax.Array:
     """The tie-break with δ = ∞, i.e. no learning: the valid neighbour nearest the goal (fewest
     visits first when ``visits`` is given); action 0 when no neighbour is valid."""
-    q = jnp.zeros(6, jnp.float32)
-    if visits is None:
-        return tiebreak_by_distance(q, valid, distance, jnp.inf)
-    return tiebreak_with_visits(q, valid, distance, visits, jnp.inf)
+    return _tiebreak(jnp.zeros(6, jnp.float32), valid, distance, visits, jnp.inf)
 
 
 def _check_delta(delta: float | None) -> None:
@@ -506,13 +516,10 @@ def _compiled_rollouts(
         visits: jax.Array | None,
         delta: jax.Array,
     ) -> jax.Array:
-        if learner is None:
-            return rule_action(valid, distance, visits)
-        if not learner.tiebreak:
+        # The rule alone (learner None) is the tie-break on zero Q-values with δ = ∞.
+        if learner is not None and not learner.tiebreak:
             return jnp.argmax(q).astype(jnp.int32)
-        if visits is None:
-            return tiebreak_by_distance(q, valid, distance, delta)
-        return tiebreak_with_visits(q, valid, distance, visits, delta)
+        return _tiebreak(q, valid, distance, visits, delta)
 
     def one(p: Any, bank: MapBank, m: jax.Array, delta: jax.Array) -> tuple[jax.Array, ...]:
         envp = core.EnvParams(bank.occupancy[m], bank.start[m], bank.goal[m])

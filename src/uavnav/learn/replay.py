@@ -74,11 +74,6 @@ _FIELDS: tuple[tuple[str, tuple[int | str, ...], jnp.dtype], ...] = (
 _FIXED_WIDTH = sum(math.prod(shape) for _, shape, _ in _FIELDS if "obs" not in shape)
 
 
-def row_width(obs_size: int) -> int:
-    """Floats per stored transition for observations of length ``obs_size``."""
-    return _FIXED_WIDTH + 2 * obs_size
-
-
 def pack(item: Transition) -> jax.Array:
     """One transition as a float32 row (..., D): every field is exact in float32 (observations
     are float32 already; cells, actions and map indices are small integers; flags are 0/1)."""

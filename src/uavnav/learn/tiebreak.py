@@ -63,6 +63,5 @@ def tiebreak_with_visits(
     """
     candidates = (q >= jnp.max(q) - delta) & valid
     counts = jnp.where(candidates, visits, jnp.iinfo(jnp.int32).max).astype(jnp.int32)
-    fewest = candidates & (counts == jnp.min(counts))
-    best = jnp.argmin(jnp.where(fewest, distance, jnp.inf))
-    return jnp.where(jnp.any(candidates), best, jnp.argmax(q)).astype(jnp.int32)
+    fewest = candidates & (counts == jnp.min(counts))  # empty exactly when candidates is
+    return tiebreak_by_distance(q, fewest, distance, delta)

@@ -339,7 +339,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             )
             target_params = _where(do_update, mixed, ts.target_params) if masked else mixed
         else:
-            target_params = ts.target_params  # hard copies: see ``sync_targets``
+            target_params = ts.target_params  # hard copies: in ``learn_batch``
         return Learned(params, target_params, opt_state, replay, updates, info.td_loss)
 
     def skip_learning(ts: TrainState, acted: Acted) -> Learned:
