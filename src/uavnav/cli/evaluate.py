@@ -51,11 +51,8 @@ def train_generalist(
     `uavnav evaluate` use seeds from 1,000,000 on. Writes config.yaml, manifest.json
     (kind "generalist"), metrics.csv, tb/ and checkpoints/.
     """
-    from uavnav.errors import ConfigError
     from uavnav.learn.generalize import generalist_config, train_generalist
 
-    if seeds is not None and seeds < 1:
-        raise ConfigError(f"--seeds must be ≥ 1, got {seeds}")
     cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, maps))
     folder = train_generalist(cfg, out, force=force, resume=resume, progress=progress)
     typer.echo(
@@ -70,13 +67,11 @@ def _train_fields(
 ) -> dict[str, Any]:
     """The config fields the user gave on the command line; omitted options keep the defaults
     of :func:`~uavnav.learn.generalize.generalist_config` (or the values of ``--config``)."""
-    train: dict[str, Any] = {}
+    from uavnav.cli.options import given_run_size
+
+    train: dict[str, Any] = given_run_size(seeds, episodes)
     if variant is not None:
         train["variant"] = variant
-    if seeds is not None:
-        train["seeds"] = list(range(seeds))
-    if episodes is not None:
-        train["episodes"] = episodes
     fields: dict[str, Any] = {"train": train}
     if maps is not None:
         fields["train_maps"] = maps
