@@ -142,6 +142,11 @@ def compare(
     from uavnav.learn.experiment import train_run
 
     grid.require_reachable()
+    from uavnav.learn.memory import check_training_memory
+
+    for variant in config.learners():  # refuse an oversized learner before the folder opens
+        cfg = config.train_config(variant)
+        check_training_memory(cfg, cfg.observation.size(grid.shape), grid_shape=grid.shape)
     if generalist is not None:
         from uavnav.learn.generalize import load_policy
 
@@ -158,6 +163,7 @@ def compare(
             "seeds": list(config.seeds),
             "variants": list(config.learners()),
         },
+        grid=grid,
     )
     if not resumed:
         grid.save(out / "map.npz")

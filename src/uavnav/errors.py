@@ -37,3 +37,10 @@ class RunFolderError(UavnavError):
 class PathError(UavnavError):
     """A path or point list is malformed: wrong shape, off the grid, or a segment through an
     obstacle."""
+
+
+class RunInterrupted(Exception):  # noqa: N818 - a signal from the user, not a failure
+    """The user stopped a command (Ctrl-C); the message says what was kept and how to go on.
+
+    Not a :class:`UavnavError`: the CLI exits with status 130, as shells expect after SIGINT.
+    """

@@ -8,19 +8,25 @@ config and uavnav version must match what the folder recorded).
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import importlib.metadata
 import json
+import os
 import platform
 import shutil
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import yaml
 
 from uavnav import __version__
 from uavnav.errors import RunFolderError
 from uavnav.io import write_json, write_text
+
+if TYPE_CHECKING:
+    from uavnav.maps.grid import GridMap
 
 #: Columns of ``metrics.csv``, in the documented order (docs/run-folder.md).
 METRIC_COLUMNS: tuple[str, ...] = (
@@ -50,6 +56,227 @@ def versions() -> dict[str, str]:
     return out
 
 
+#: What a run of each kind writes at the top of its folder. ``--force`` removes these and
+#: nothing else: a folder that also holds anything not listed is refused, so a user's own files
+#: are never deleted.
+RUN_ENTRIES: dict[str, frozenset[str]] = {
+    "train": frozenset(
+        {"config.yaml", "manifest.json", "map.npz", "metrics.csv", "eval.json", "tb", "checkpoints"}
+    ),
+    "compare": frozenset(
+        {
+            "config.yaml",
+            "manifest.json",
+            "map.npz",
+            "references.json",
+            "train",
+            "flight",
+            "figures",
+            "animation.gif",
+            "animation.mp4",
+            "viewer.html",
+            "report.md",
+            "report.html",
+            "summary.json",
+            "generalist.json",
+            "generalist.png",
+        }
+    ),
+    "generalist": frozenset(
+        {
+            "config.yaml",
+            "manifest.json",
+            "metrics.csv",
+            "tb",
+            "checkpoints",
+            "heldout.json",
+            "heldout.png",
+            "training.png",
+        }
+    ),
+    "sweep": frozenset(
+        {
+            "config.yaml",
+            "manifest.json",
+            "cells.yaml",
+            "cells",
+            "maps",
+            "results.csv",
+            "results.png",
+            "ray",
+        }
+    ),
+    "flight": frozenset(
+        {
+            "config.yaml",
+            "manifest.json",
+            "flight.json",
+            "path3d.png",
+            "top_view.png",
+            "axes.png",
+            "exports",
+        }
+    ),
+}
+
+
+def read_manifest(folder: str | Path) -> dict[str, Any]:
+    """``folder/manifest.json`` as a dict; a missing or unreadable one is a RunFolderError."""
+    path = Path(folder) / "manifest.json"
+    if not path.is_file():
+        raise RunFolderError(f"{folder} holds no uavnav run (no manifest.json)")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunFolderError(
+            f"{path} is not valid JSON ({exc}); the run folder is damaged"
+        ) from None
+    if not isinstance(manifest, dict):
+        raise RunFolderError(f"{path} must hold a JSON object; the run folder is damaged")
+    return manifest
+
+
+def read_saved_config(folder: str | Path) -> Any:
+    """``folder/config.yaml`` as plain data; a missing or unreadable one is a RunFolderError."""
+    path = Path(folder) / "config.yaml"
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RunFolderError(f"{folder} has no config.yaml; the run folder is damaged") from None
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise RunFolderError(
+            f"{path} is not valid YAML ({exc}); the run folder is damaged"
+        ) from None
+
+
+def map_digest(grid: GridMap) -> str:
+    """SHA-256 of a map's contents (occupancy, start, goal, cell size, origin), not its name:
+    a resumed run must continue on the very map it started on."""
+    digest = hashlib.sha256()
+    digest.update(repr((grid.shape, grid.start, grid.goal, grid.cell_size, grid.origin)).encode())
+    digest.update(np.packbits(np.ascontiguousarray(grid.occupancy, dtype=bool)).tobytes())
+    return digest.hexdigest()
+
+
+def _started_digest(out: Path, manifest: dict[str, Any]) -> str | None:
+    """The digest of the map a run started on: from its manifest, or (runs written before the
+    manifest recorded it) from the ``map.npz`` it saved."""
+    if "map_sha256" in manifest:
+        return str(manifest["map_sha256"])
+    if (out / "map.npz").is_file():
+        from uavnav.maps.grid import GridMap
+
+        return map_digest(GridMap.load(out / "map.npz"))
+    return None
+
+
+def _refuse_dangerous(out: Path) -> None:
+    """--force never removes the working directory, one of its parents, or the home folder."""
+    target = out.resolve()
+    here = Path.cwd().resolve()
+    if target == here or target in here.parents:
+        raise RunFolderError(
+            f"--force would remove {out}, which is the current folder or one of its parents; "
+            "give --out a folder of its own"
+        )
+    if target == Path.home().resolve() or target == Path(target.anchor):
+        raise RunFolderError(f"--force refuses to remove {out}; give --out a folder of its own")
+
+
+def clear_run_folder(out: Path, kind: str) -> None:
+    """Remove what a run of ``kind`` wrote in ``out``, after checking that is all it holds."""
+    _refuse_dangerous(out)
+    try:
+        manifest = read_manifest(out)
+    except RunFolderError as exc:
+        raise RunFolderError(
+            f"--force refuses to empty {out}: it is not a uavnav run folder ({exc}); "
+            "remove it yourself or choose another --out"
+        ) from None
+    if manifest.get("kind") != kind:
+        raise RunFolderError(
+            f"--force refuses to replace the {manifest.get('kind')!r} run in {out} with a "
+            f"{kind!r} run; choose another --out"
+        )
+    ours = RUN_ENTRIES[kind]
+    foreign = sorted(
+        p.name for p in out.iterdir() if p.name not in ours and not _is_temporary(p.name)
+    )
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (
+            f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""
+        )
+        raise RunFolderError(
+            f"--force refuses to empty {out}: it holds files no {kind} run writes ({shown}); "
+            "move them or choose another --out"
+        )
+    for entry in out.iterdir():
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink()
+
+
+def _is_temporary(name: str) -> bool:
+    """A temporary file left by an interrupted atomic write (see :func:`uavnav.io.atomic_path`)."""
+    return name.startswith(".") and name.count(".") >= 2
+
+
+def check_writable(path: str | Path) -> None:
+    """Refuse before any work an output path that cannot be written: a file where a folder is
+    needed on the way, or a folder that does not admit new files."""
+    path = Path(path)
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir() and probe != path:
+        raise RunFolderError(f"cannot write {path}: {probe} is a file, not a folder")
+    folder = probe if probe.is_dir() else probe.parent
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise RunFolderError(f"cannot write {path}: no permission to write in {folder}")
+
+
+#: Files a run writes for itself; a single-file writer never replaces one of them in a run
+#: folder, even with ``--force`` (``--force`` on the run's own command starts the run over).
+RUN_RECORDS = frozenset(
+    {
+        "manifest.json",
+        "config.yaml",
+        "map.npz",
+        "metrics.csv",
+        "eval.json",
+        "flight.json",
+        "references.json",
+        "summary.json",
+        "cells.yaml",
+        "results.csv",
+    }
+)
+
+
+def refuse_overwrite(
+    paths: list[Path] | tuple[Path, ...], force: bool, option: str = "--out"
+) -> None:
+    """Single-file writers: refuse, before any work starts, a path that cannot be written, a
+    record of a run, or (unless ``force``) an existing file."""
+    for path in paths:
+        check_writable(path)
+        if path.is_dir():
+            raise RunFolderError(f"{option} {path} is a folder; give a file name")
+        if path.name in RUN_RECORDS and (path.parent / "manifest.json").is_file():
+            raise RunFolderError(
+                f"{option} {path} is a record of the run in {path.parent}; choose another name"
+            )
+    existing = [str(p) for p in paths if p.exists()]
+    if existing and not force:
+        raise RunFolderError(
+            f"{option}: {', '.join(existing)} already exist(s); pass --force to replace, or "
+            "choose another name"
+        )
+
+
 def open_run_folder(
     out: str | Path,
     config: dict[str, Any],
@@ -58,31 +285,46 @@ def open_run_folder(
     force: bool = False,
     resume: bool = False,
     extra: dict[str, Any] | None = None,
+    grid: GridMap | None = None,
+    resumable: bool = True,
 ) -> bool:
     """Prepare ``out`` for a run of ``kind`` with resolved ``config`` (a plain dict).
 
     Returns True when resuming an existing run. Writes ``config.yaml`` and ``manifest.json``.
+    With ``grid``, the manifest records the map's digest and a resume on another map is refused.
+    ``resumable`` says whether the command has ``--resume`` (for the refusal's hint).
     """
     out = Path(out)
     if force and resume:
         raise RunFolderError("give --force (start over) or --resume (continue), not both")
     if out.exists() and not out.is_dir():
         raise RunFolderError(f"output path {out} exists and is not a folder")
+    check_writable(out)
     occupied = out.is_dir() and any(out.iterdir())
     if resume:
         if not occupied or not (out / "manifest.json").is_file():
             raise RunFolderError(f"--resume {out}: no run to resume there (no manifest.json)")
-        manifest = json.loads((out / "manifest.json").read_text())
+        manifest = read_manifest(out)
         if manifest.get("kind") != kind:
             raise RunFolderError(
                 f"--resume {out}: that folder holds a {manifest.get('kind')!r} run, not {kind!r}"
             )
-        if manifest.get("versions", {}).get("uavnav") != __version__:
+        recorded = manifest.get("versions", {})
+        recorded = recorded.get("uavnav") if isinstance(recorded, dict) else None
+        if recorded != __version__:
             raise RunFolderError(
-                f"--resume {out}: written by uavnav {manifest.get('versions', {}).get('uavnav')}, "
-                f"this is {__version__}; start a new run"
+                f"--resume {out}: written by uavnav {recorded}, this is {__version__}; "
+                "start a new run"
             )
-        saved = yaml.safe_load((out / "config.yaml").read_text())
+        if grid is not None and _started_digest(out, manifest) != map_digest(grid):
+            started = manifest.get("map", {})
+            name = started.get("name") if isinstance(started, dict) else None
+            raise RunFolderError(
+                f"--resume {out}: the run started on another map ({name!r}, digest "
+                f"{str(_started_digest(out, manifest))[:12]}), not {grid.name!r} (digest "
+                f"{map_digest(grid)[:12]}); resume with the same map or start a new folder"
+            )
+        saved = read_saved_config(out)
         if saved != json.loads(json.dumps(config)):
             diff = sorted(_diff_keys(saved, config))
             raise RunFolderError(
@@ -92,12 +334,15 @@ def open_run_folder(
         return True
     if occupied:
         if not force:
+            hint = " or --resume to continue the run in it" if resumable else ""
             raise RunFolderError(
-                f"output folder {out} already holds files; pass --force to overwrite it or "
-                "--resume to continue the run in it"
+                f"output folder {out} already holds files; pass --force to overwrite it{hint}"
             )
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+        clear_run_folder(out, kind)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunFolderError(f"cannot create output folder {out}: {exc.strerror}") from None
     write_text(out / "config.yaml", yaml.safe_dump(json.loads(json.dumps(config)), sort_keys=False))
     manifest = {
         "kind": kind,
@@ -106,6 +351,8 @@ def open_run_folder(
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         **(extra or {}),
     }
+    if grid is not None:
+        manifest["map_sha256"] = map_digest(grid)
     write_json(out / "manifest.json", manifest)
     return False
 

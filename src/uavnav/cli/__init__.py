@@ -9,8 +9,9 @@ from __future__ import annotations
 import sys
 
 import typer
+from typer import TyperException
 
-from uavnav.errors import UavnavError
+from uavnav.errors import RunInterrupted, UavnavError
 
 app = typer.Typer(
     name="uavnav",
@@ -50,22 +51,43 @@ def _register() -> None:
 _register()
 
 
-def main() -> None:
-    """Entry point: run the app, turning input errors into one clear line and exit status 2."""
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: usage errors print typer's usage line and exit 2; input errors print one
+    line and exit 2; Ctrl-C exits 130 with one line that says how to continue."""
     try:
-        app(standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)
     except UavnavError as exc:
         typer.secho(f"error: {exc}", err=True, fg=typer.colors.RED)
         sys.exit(2)
+    except RunInterrupted as exc:
+        typer.secho(f"interrupted: {exc}", err=True)
+        sys.exit(130)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:
         typer.secho("aborted", err=True)
         sys.exit(130)
-    except Exception as exc:  # click usage errors arrive here in non-standalone mode
-        import click
+    except TyperException as exc:  # usage errors: missing argument, bad number, unknown option
+        _show_usage_error(exc)
+        sys.exit(exc.exit_code)
+    except MemoryError:
+        typer.secho(
+            "error: out of memory; make the map, network, buffer or sampling rate smaller",
+            err=True,
+            fg=typer.colors.RED,
+        )
+        sys.exit(1)
+    if code == 130:  # typer turns a Ctrl-C outside a run's own handler into this code
+        typer.secho("interrupted: nothing was left half-written", err=True)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)
 
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise
+
+def _show_usage_error(exc: TyperException) -> None:
+    """Print a usage error as click does: the usage line, the help hint and one ``Error:`` line
+    (plain text, so scripts and logs read it whole)."""
+    show = getattr(exc, "show", None)
+    if callable(show):
+        show()
+    else:
+        typer.secho(f"Error: {exc.format_message()}", err=True)

@@ -38,7 +38,7 @@ def compare(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress bars."),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
-    from uavnav.cli.options import given_run_size
+    from uavnav.cli.options import given_run_size, resumable
     from uavnav.compare import CompareConfig
     from uavnav.compare import compare as run_compare
     from uavnav.config import load_config, merged_into
@@ -51,7 +51,8 @@ def compare(
         given["ablations"] = True
     cfg = merged_into(load_config(CompareConfig, config, set_), given)
     grid = load_map(map_spec)
-    folder = run_compare(
-        grid, cfg, out, resume=resume, force=force, progress=progress, generalist=generalist
-    )
+    with resumable(out):
+        folder = run_compare(
+            grid, cfg, out, resume=resume, force=force, progress=progress, generalist=generalist
+        )
     typer.echo(f"wrote {folder}/report.md, {folder}/report.html, figures in {folder}/figures")

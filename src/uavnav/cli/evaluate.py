@@ -51,10 +51,12 @@ def train_generalist(
     `uavnav evaluate` use seeds from 1,000,000 on. Writes config.yaml, manifest.json
     (kind "generalist"), metrics.csv, tb/ and checkpoints/.
     """
+    from uavnav.cli.options import resumable
     from uavnav.learn.generalize import generalist_config, train_generalist
 
     cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, maps))
-    folder = train_generalist(cfg, out, force=force, resume=resume, progress=progress)
+    with resumable(out):
+        folder = train_generalist(cfg, out, force=force, resume=resume, progress=progress)
     typer.echo(
         json.dumps(
             {"out": str(folder), "episodes": cfg.train.episodes, "train_maps": cfg.train_maps}
@@ -101,6 +103,7 @@ def evaluate(
         "each learner's own; 'inf': the rule alone decides). Shows how much the learned Q "
         "decides.",
     ),
+    force: bool = typer.Option(False, "--force", help="Replace an existing FILE.json / .png."),
 ) -> None:
     """Greedy success, collision and timeout rates and steps relative to A* on maps never seen in
     training; writes FILE.json and FILE.png.
@@ -111,8 +114,16 @@ def evaluate(
     goal) and "rule only + visit memory". rule_agreement is the share of moves in which the
     policy did what the rule alone would have done.
     """
-    from uavnav.learn.generalize import evaluate_checkpoint, write_evaluation
+    from pathlib import Path
 
+    from uavnav.errors import RunFolderError
+    from uavnav.learn.generalize import evaluate_checkpoint, write_evaluation
+    from uavnav.runs import refuse_overwrite
+
+    json_out = Path(out)
+    if json_out.suffix.lower() != ".json":
+        raise RunFolderError(f"--out must name a .json file, got {out!r}")
+    refuse_overwrite([json_out, json_out.with_suffix(".png")], force)
     result = evaluate_checkpoint(run_dir, maps, count, baseline=baseline, delta=delta)
     json_path, png = write_evaluation(result, out)
     summary = {p["label"]: p["summary"] for p in result["policies"]}

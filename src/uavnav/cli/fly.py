@@ -8,6 +8,7 @@ import typer
 
 from uavnav.config import load_config
 from uavnav.errors import ConfigError, RunFolderError
+from uavnav.runs import check_writable, open_run_folder
 
 
 def fly(
@@ -20,19 +21,21 @@ def fly(
     overrides: list[str] = typer.Option(
         [], "--set", help="FlightConfig override, e.g. --set v_max=2 --set airframe=hummingbird."
     ),
-    force: bool = typer.Option(False, "--force", help="Overwrite a folder that holds a flight."),
+    force: bool = typer.Option(
+        False, "--force", help="Replace the flight in --out (only a folder a flight wrote)."
+    ),
 ) -> None:
     """Prune, smooth (minimum snap), check and fly a path; write DIR/flight.json, figures and
     exports."""
+    from uavnav.config import to_dict
     from uavnav.flight.mission import FlightConfig, paths_from_eval, write_flight_folder
     from uavnav.flight.mission import fly as fly_one
     from uavnav.maps import load_map
 
     settings = load_config(FlightConfig, config, overrides)
-    if (out / "flight.json").exists() and not force:
-        raise RunFolderError(f"--out {out} already holds a flight.json; pass --force to replace it")
     if out.exists() and not out.is_dir():
         raise RunFolderError(f"--out {out} is a file, not a folder")
+    check_writable(out)
     grid = load_map(map_spec)
     if path in ("astar", "anyangle"):
         from uavnav.plan.anyangle import anyangle
@@ -44,6 +47,15 @@ def fly(
         jobs = paths_from_eval(grid, path)
     else:
         raise ConfigError(f"--path must be astar, anyangle or an eval.json file, got {path!r}")
+    open_run_folder(
+        out,
+        to_dict(settings),
+        kind="flight",
+        force=force,
+        extra={"map": grid.describe(), "path": path},
+        grid=grid,
+        resumable=False,
+    )
     flights = []
     for label, seed, cells in jobs:
         flight = fly_one(grid, cells, settings, label=label, seed=seed)

@@ -10,6 +10,7 @@ import typer
 from uavnav.errors import MapError
 from uavnav.maps import load_map
 from uavnav.maps.grid import Cell, GridMap
+from uavnav.runs import refuse_overwrite
 
 app = typer.Typer(help="Check, draw and convert maps.", no_args_is_help=True)
 
@@ -72,10 +73,12 @@ def show(
     goal: str | None = typer.Option(None, "--goal", help=GOAL_HELP),
     elev: float = typer.Option(28.0, help="Camera elevation (degrees)."),
     azim: float = typer.Option(-58.0, help="Camera azimuth (degrees)."),
+    force: bool = typer.Option(False, "--force", help="Replace existing output file."),
 ) -> None:
     """Draw the map in 3D: obstacles semi-transparent, start green, goal red."""
     if out.suffix.lower() != ".png":
         raise MapError(f"--out must name a .png file, got {str(out)!r}")
+    refuse_overwrite([out], force)
     grid = _load(map_spec, start, goal)
     from uavnav.maps.figure import draw_map
 
@@ -88,10 +91,12 @@ def convert(
     out: Path = typer.Option(..., "--out", help="The .npz map to write."),
     start: str | None = typer.Option(None, "--start", help=START_HELP),
     goal: str | None = typer.Option(None, "--goal", help=GOAL_HELP),
+    force: bool = typer.Option(False, "--force", help="Replace existing output file."),
 ) -> None:
     """Read any map source and write it in the public .npz format."""
     if out.suffix.lower() != ".npz":
         raise MapError(f"--out must name a .npz file, got {str(out)!r}")
+    refuse_overwrite([out], force)
     grid = _load(source, start, goal)
     grid.save(out)
     info = grid.describe()

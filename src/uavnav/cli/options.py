@@ -1,8 +1,13 @@
-"""Flags shared by the commands that train."""
+"""Flags and behaviour shared by the commands that train."""
 
 from __future__ import annotations
 
-from uavnav.errors import ConfigError
+import contextlib
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+from uavnav.errors import ConfigError, RunInterrupted
 
 
 def given_run_size(seeds: int | None, episodes: int | None) -> dict[str, object]:
@@ -16,3 +21,29 @@ def given_run_size(seeds: int | None, episodes: int | None) -> dict[str, object]
     if episodes is not None:
         given["episodes"] = episodes
     return given
+
+
+def resume_command(argv: list[str] | None = None, *, add_resume: bool = True) -> str:
+    """The command line that continues this one: the same arguments without ``--force``, with
+    ``--resume`` added (``add_resume``; a sweep resumes by being run again)."""
+    import shlex
+
+    args = list(sys.argv if argv is None else argv)
+    rest = [a for a in args[1:] if a != "--force"]
+    if add_resume and "--resume" not in rest:
+        rest.append("--resume")
+    return shlex.join(["uavnav", *rest])
+
+
+@contextlib.contextmanager
+def resumable(out: str | Path, *, rerun: bool = False) -> Iterator[None]:
+    """Turn Ctrl-C during a run into :class:`~uavnav.errors.RunInterrupted`, whose one line says
+    what ``out`` kept and the command that continues it (``rerun``: the same command, for sweeps,
+    which skip finished cells)."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        how = resume_command(add_resume=not rerun)
+        raise RunInterrupted(
+            f"{out} keeps every finished part and its last checkpoint; continue with: {how}"
+        ) from None

@@ -29,10 +29,12 @@ def sweep(
     {learner.learning_rate: [...], ...}, episodes: N, set: [key=value, ...]. Finished cells
     (with eval.json) are skipped, so rerunning resumes.
     """
+    from uavnav.cli.options import resumable
     from uavnav.sweep import load_sweep, run_sweep
 
     cfg = load_sweep(config, set_)
-    rows = run_sweep(cfg, out, backend=backend, address=address, force=force, progress=progress)
+    with resumable(out, rerun=True):
+        rows = run_sweep(cfg, out, backend=backend, address=address, force=force, progress=progress)
     cells = len({r["cell"] for r in rows})
     greedy = sum(r["greedy_success"] for r in rows) / len(rows)
     typer.echo(

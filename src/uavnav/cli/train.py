@@ -12,8 +12,11 @@ from uavnav.maps import load_map
 
 def train(
     map_spec: str = typer.Argument("paper", metavar="MAP", help="Preset name or map file."),
-    variant: str = typer.Option(
-        "proposed", "--variant", "-v", help=f"Learner preset: {', '.join(VARIANTS)}."
+    variant: str | None = typer.Option(
+        None,
+        "--variant",
+        "-v",
+        help=f"Learner preset: {', '.join(VARIANTS)} [default: proposed, or the --config value].",
     ),
     seeds: int | None = typer.Option(
         None, "--seeds", "-k", help="Number of seeds (0..K-1), run under vmap [default: 1]."
@@ -31,13 +34,14 @@ def train(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
 ) -> None:
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
-    from uavnav.cli.options import given_run_size
+    from uavnav.cli.options import given_run_size, resumable
     from uavnav.learn.experiment import train_run
 
     # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line.
     cfg = train_config(variant, config, set_, **given_run_size(seeds, episodes))
     grid = load_map(map_spec)
-    result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)
+    with resumable(out):
+        result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)
     summary = {
         "variant": cfg.variant,
         "seeds": list(cfg.seeds),

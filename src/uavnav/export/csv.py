@@ -18,6 +18,10 @@ from uavnav.errors import ExportError
 from uavnav.io import write_text
 from uavnav.trajectory.flat import Reference
 
+#: Most rows one sampled CSV may hold (10 million rows of 14 numbers, about 2 GB of text): a
+#: rate or a duration past it is a slip, refused before any sampling.
+MAX_SAMPLES = 10_000_000
+
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw")
 
 
@@ -27,6 +31,14 @@ def sample_times(duration: float, rate_hz: float) -> np.ndarray:
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ExportError(
             f"rate_hz must be positive and finite (samples per second), got {rate_hz}"
+        )
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ExportError(f"trajectory duration must be finite and ≥ 0 s, got {duration}")
+    if duration * rate_hz + 1 > MAX_SAMPLES:
+        raise ExportError(
+            f"sampling {duration:.6g} s at {rate_hz:.6g} Hz gives {duration * rate_hz:.3g} rows, "
+            f"more than {MAX_SAMPLES:,}; lower --rate to at most "
+            f"{(MAX_SAMPLES - 1) / max(duration, 1e-9):.6g} Hz"
         )
     n = math.floor(duration * rate_hz + 1e-9)
     t = np.arange(n + 1) / rate_hz

@@ -7,7 +7,8 @@ every value except the switches that define them (see :data:`VARIANTS`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import math
+from dataclasses import dataclass, field, fields, replace
 from typing import Literal
 
 from uavnav.errors import ConfigError
@@ -77,6 +78,10 @@ class LearnerConfig:
         def bad(name: str, expected: str) -> ConfigError:
             return ConfigError(f"learner.{name} must be {expected}, got {getattr(self, name)!r}")
 
+        for f in fields(self):  # NaN passes every range check below, so refuse it here
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise bad(f.name, "a finite number")
         if self.replay not in ("none", "uniform", "prioritized"):
             raise bad("replay", "none, uniform or prioritized")
         if self.epsilon_unit not in ("episode", "step"):
@@ -175,24 +180,26 @@ class TrainConfig:
 
 
 def train_config(
-    variant: str = "proposed",
+    variant: str | None = None,
     path: str | None = None,
     overrides: tuple[str, ...] | list[str] = (),
     **fields: object,
 ) -> TrainConfig:
     """Defaults ← the variant's switches ← YAML file ← ``key=value`` overrides ← ``fields``.
 
-    So ``train_config("proposed", overrides=["learner.l2=0"])`` is the no-L2 ablation: explicit
-    settings always win over the preset.
+    The variant follows the same precedence — ``variant`` (the ``--variant`` flag) over
+    ``fields``, ``overrides`` and the file's ``variant``, "proposed" when none names one — and
+    its switches are then laid under everything given, so the config records the learner that
+    trains. ``train_config("proposed", overrides=["learner.l2=0"])`` is the no-L2 ablation:
+    explicit settings always win over the preset.
     """
-    from uavnav.config import load_config, merge
+    from uavnav.config import from_dict, merge, parse_overrides, read_yaml
 
-    if variant not in VARIANTS:
-        raise ConfigError(f"unknown variant {variant!r}; available: {sorted(VARIANTS)}")
-    base: dict[str, object] = {"variant": variant, "learner": dict(VARIANTS[variant])}
-    cfg = load_config(TrainConfig, path, overrides, base=base)
-    if fields:
-        from uavnav.config import from_dict, to_dict
-
-        cfg = from_dict(TrainConfig, merge(to_dict(cfg), fields))
-    return cfg
+    data: dict[str, object] = read_yaml(path) if path is not None else {}
+    data = merge(data, parse_overrides(list(overrides)))
+    data = merge(data, fields)
+    chosen = variant if variant is not None else data.get("variant", "proposed")
+    if not isinstance(chosen, str) or chosen not in VARIANTS:
+        raise ConfigError(f"unknown variant {chosen!r}; available: {sorted(VARIANTS)}")
+    base: dict[str, object] = {"variant": chosen, "learner": dict(VARIANTS[chosen])}
+    return from_dict(TrainConfig, merge(base, {**data, "variant": chosen}))

@@ -24,6 +24,7 @@ from uavnav.io import write_json, write_text
 from uavnav.learn.checkpoint import load_state, save_state
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.evaluate import greedy_rollout, policy_field
+from uavnav.learn.memory import check_training_memory
 from uavnav.learn.train import Trainer, TrainState, make_train, map_bank, seed_keys
 from uavnav.maps.grid import GridMap
 from uavnav.runs import METRIC_COLUMNS, open_run_folder
@@ -218,6 +219,9 @@ def train_run(
     crash would; used by the resume tests.
     """
     grid.require_reachable()
+    # before the run folder is opened, so a refused config leaves nothing behind
+    obs_size = config.observation.size(grid.shape)
+    check_training_memory(config, obs_size, grid_shape=grid.shape)
     out_dir = Path(out) if out is not None else None
     resumed = False
     if out_dir is not None:
@@ -228,6 +232,7 @@ def train_run(
             force=force,
             resume=resume,
             extra={"variant": config.variant, "seeds": list(config.seeds), "map": grid.describe()},
+            grid=grid,
         )
         if not resumed:
             grid.save(out_dir / "map.npz")

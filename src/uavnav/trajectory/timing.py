@@ -59,7 +59,7 @@ def trapezoidal_durations(waypoints: np.ndarray, v_max: float, a_max: float) -> 
         i = int(short[0])
         raise TrajectoryError(
             f"segment {i} (waypoints {i}→{i + 1}, {w[i].tolist()}) has length {lengths[i]:.3g} m; "
-            "merge duplicate waypoints first (merge_close_waypoints)"
+            "remove the repeated waypoint (a duplicated row of the waypoints file)"
         )
     return trapezoidal_duration(lengths, v_max, a_max)
 
@@ -122,7 +122,8 @@ def optimize_durations(
     if np.any(steps <= MERGE_TOL):
         i = int(np.flatnonzero(steps <= MERGE_TOL)[0])
         raise TrajectoryError(
-            f"waypoints {i} and {i + 1} coincide; merge them first (merge_close_waypoints)"
+            f"waypoints {i} and {i + 1} coincide ({w[i].tolist()}); remove the repeated one "
+            "(a duplicated row of the waypoints file)"
         )
 
     def objective(t: np.ndarray) -> tuple[float, PiecewisePolynomial]:
