@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import jax
 import numpy as np
@@ -35,6 +35,16 @@ def load_state(path: str | os.PathLike[str], like: T) -> T:
     if not path.is_file():
         raise RunFolderError(f"checkpoint {path} does not exist")
     leaves, treedef = jax.tree.flatten(like)
+    try:
+        restored: T = _restore(path, leaves, treedef)
+        return restored
+    except RunFolderError:
+        raise
+    except Exception as exc:  # numpy raises several types for a corrupt or truncated archive
+        raise RunFolderError(f"checkpoint {path} is not a readable .npz archive: {exc}") from exc
+
+
+def _restore(path: Path, leaves: list[Any], treedef: Any) -> Any:
     with np.load(path) as data:
         if len(data.files) != len(leaves):
             raise RunFolderError(

@@ -227,9 +227,18 @@ def train_generalist(
         write_metrics_csv,
         write_tensorboard,
     )
+    from uavnav.learn.memory import check_training_memory
 
     out = Path(out_dir)
     tcfg = config.train
+    shape = config.maps.shape
+    check_training_memory(  # before the folder is opened or any map generated
+        tcfg,
+        tcfg.observation.size(shape),
+        n_maps=config.train_maps,
+        grid_shape=shape,
+        prefix="train.",
+    )
     extra = {
         "variant": tcfg.variant,
         "seeds": list(tcfg.seeds),
@@ -275,11 +284,81 @@ class Policy:
     """Shape of the maps it was trained on."""
 
 
+def _read_json_file(path: Path, what: str) -> Any:
+    """JSON of a run-folder file; unreadable or corrupt → RunFolderError naming it."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunFolderError(f"{path} is not valid JSON ({what}): {exc}") from exc
+
+
+def _read_run_config(path: Path, cls: type[Any]) -> Any:
+    """A run folder's ``config.yaml`` as ``cls``; unreadable, corrupt or invalid → RunFolderError
+    naming the file."""
+    try:
+        return from_dict(cls, read_yaml(path))
+    except (UnicodeDecodeError, OSError) as exc:
+        raise RunFolderError(f"{path} cannot be read as YAML: {exc}") from exc
+    except ConfigError as exc:
+        text = str(exc)
+        raise RunFolderError(text if str(path) in text else f"{path}: {text}") from exc
+
+
+def _episodes_done(run: Path) -> int | None:
+    """Episodes every seed has finished, as ``checkpoints/progress.json`` records (None: no
+    readable record)."""
+    path = run / "checkpoints" / "progress.json"
+    if not path.is_file():
+        return None
+    try:
+        done = json.loads(path.read_text()).get("episodes_done")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+        return None
+    return done if isinstance(done, int) else None
+
+
+#: The file each kind of run writes last, after its final checkpoint: its presence marks a run
+#: trained to the end (a killed run resumes with the command beside it).
+FINISHED_MARKERS: dict[str, tuple[str, str]] = {
+    "train": ("eval.json", "uavnav train MAP --out {run} --resume"),
+    "generalist": ("metrics.csv", "uavnav train-generalist --out {run} --resume"),
+}
+
+
+def _unfinished(run: Path, kind: str, done: int | None, episodes: int, why: str) -> RunFolderError:
+    command = FINISHED_MARKERS[kind][1]
+    trained = (
+        "no episode checkpointed yet"
+        if done is None
+        else f"{min(done, episodes)} of {episodes} episodes trained"
+    )
+    return RunFolderError(
+        f"{run} is an unfinished `uavnav {'train' if kind == 'train' else 'train-generalist'}` "
+        f"run ({trained}; {why}): `{command.format(run=run)}` with the options it was started "
+        "with finishes it"
+    )
+
+
+def require_finished(run: str | Path, kind: str, episodes: int) -> None:
+    """Refuse (RunFolderError) a ``train`` or ``generalist`` run folder whose training did not
+    finish: its last file (:data:`FINISHED_MARKERS`) is absent, or its progress record counts
+    fewer than ``episodes`` episodes."""
+    run = Path(run)
+    marker, _ = FINISHED_MARKERS[kind]
+    done = _episodes_done(run)
+    if not (run / marker).is_file():
+        raise _unfinished(run, kind, done, episodes, f"it has no {marker}")
+    if done is not None and done < episodes:
+        raise _unfinished(run, kind, done, episodes, "checkpoints/progress.json")
+
+
 def _read_manifest(run_dir: Path) -> dict[str, Any]:
     path = run_dir / "manifest.json"
     if not path.is_file():
         raise RunFolderError(f"{run_dir} is not a run folder: it has no manifest.json")
-    manifest = json.loads(path.read_text())
+    manifest = _read_json_file(path, "the run's manifest")
+    if not isinstance(manifest, dict):
+        raise RunFolderError(f"{path} must hold a JSON object (the run's manifest)")
     written = manifest.get("versions", {}).get("uavnav")
     if written != __version__:
         raise RunFolderError(
@@ -307,10 +386,14 @@ def _check_checkpoint_encoding(
     """Refuse a checkpoint whose first layer does not take this config's observation."""
     if not ckpt.is_file():
         raise RunFolderError(f"checkpoint {ckpt} does not exist; has the run finished?")
-    with np.load(ckpt) as data:
-        if "leaf_0000" not in data.files or data["leaf_0000"].ndim != 3:
-            raise RunFolderError(f"checkpoint {ckpt} is not a uavnav training state")
-        got = int(data["leaf_0000"].shape[1])
+    try:
+        with np.load(ckpt) as data:
+            first = data["leaf_0000"] if "leaf_0000" in data.files else None
+    except Exception as exc:  # numpy raises several types for a corrupt archive
+        raise RunFolderError(f"checkpoint {ckpt} is not a readable .npz archive: {exc}") from exc
+    if first is None or first.ndim != 3:
+        raise RunFolderError(f"checkpoint {ckpt} is not a uavnav training state")
+    got = int(first.shape[1])
     want = obs.size(shape)
     if got != want:
         raise RunFolderError(
@@ -323,15 +406,18 @@ def _check_checkpoint_encoding(
 def load_policy(run_dir: str | Path, label: str | None = None) -> Policy:
     """The trained networks of a ``train-generalist`` or ``train`` run folder.
 
-    Refuses (RunFolderError) a folder of another uavnav version, a checkpoint whose observation
-    encoding differs from the folder's config or manifest, and a checkpoint of another shape.
+    Refuses (RunFolderError) a folder of another uavnav version, a run whose training did not
+    finish (:func:`require_finished`, then the checkpoint's own episode counters: a killed run
+    says how far it got and that ``--resume`` finishes it), a corrupt manifest, config or
+    checkpoint, a checkpoint whose observation encoding differs from the folder's config or
+    manifest, and a checkpoint of another shape.
     """
     run = Path(run_dir)
     manifest = _read_manifest(run)
     kind = manifest.get("kind")
     config_path = run / "config.yaml"
     if kind == "generalist":
-        gcfg = from_dict(GeneralistConfig, read_yaml(config_path))
+        gcfg = _read_run_config(config_path, GeneralistConfig)
         tcfg, shape = gcfg.train, gcfg.maps.shape
         recorded = manifest.get("observation", {})
         mine = _observation_record(tcfg.observation, shape)
@@ -341,17 +427,24 @@ def load_policy(run_dir: str | Path, label: str | None = None) -> Policy:
             )
         grids = [generate(gcfg.maps, s) for s in gcfg.map_seeds[:1]]
     elif kind == "train":
-        tcfg = from_dict(TrainConfig, read_yaml(config_path))
-        grids = [GridMap.load(run / "map.npz")]
+        tcfg = _read_run_config(config_path, TrainConfig)
+        try:
+            grids = [GridMap.load(run / "map.npz")]
+        except MapError as exc:
+            raise RunFolderError(f"{run}: {exc}") from exc
         shape = grids[0].shape
     else:
         raise RunFolderError(
             f"{run} holds a {kind!r} run; expected a 'generalist' or 'train' run folder"
         )
+    require_finished(run, kind, tcfg.episodes)
     ckpt = run / "checkpoints" / "state.npz"
     _check_checkpoint_encoding(ckpt, tcfg.observation, shape)
     like: TrainState = make_train(tcfg, map_bank(grids)).init(seed_keys(tcfg.seeds))
     state = load_state(ckpt, like)
+    done = int(np.min(np.asarray(state.episode)))
+    if done < tcfg.episodes:  # the checkpoint itself is the final word
+        raise _unfinished(run, kind, done, tcfg.episodes, f"its checkpoint {ckpt.name} says so")
     return Policy(
         label=label or (tcfg.variant if kind == "generalist" else f"{tcfg.variant} (one map)"),
         run_dir=run,
@@ -787,14 +880,14 @@ def evaluate_checkpoint(
     manifest = _read_manifest(run)
     train_maps = RandomMapConfig()
     if manifest.get("kind") == "generalist":
-        train_maps = from_dict(GeneralistConfig, read_yaml(run / "config.yaml")).maps
+        train_maps = _read_run_config(run / "config.yaml", GeneralistConfig).maps
     maps_cfg = (
         map_spec if isinstance(map_spec, RandomMapConfig) else parse_map_spec(map_spec, train_maps)
     )
-    grids = held_out_maps(maps_cfg, count, seed_base)
-    policies = [load_policy(run)]
+    policies = [load_policy(run)]  # before the maps: an unfinished run is refused at once
     if baseline is not None:
         policies.append(load_policy(baseline))
+    grids = held_out_maps(maps_cfg, count, seed_base)
     for policy in policies:
         _check_encodable(policy, grids)
     seeds = list(range(seed_base, seed_base + count))

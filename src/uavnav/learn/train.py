@@ -36,6 +36,7 @@ from uavnav.learn.dqn import (
     shaping_potential,
     td_targets,
 )
+from uavnav.learn.memory import check_training_memory
 from uavnav.learn.networks import QParams, apply_mlp, init_mlp
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
@@ -176,11 +177,21 @@ def make_optimizer(cfg: LearnerConfig) -> optax.GradientTransformation:
 
 
 def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
-    """Build the jitted ``init``/``run_until`` for a config and a bank of maps."""
+    """Build the jitted ``init``/``run_until`` for a config and a bank of maps.
+
+    Refuses (ConfigError) a config whose estimated memory exceeds the machine's limit
+    (:func:`uavnav.learn.memory.check_training_memory`) before anything is compiled.
+    """
     lcfg, mcfg, ocfg = config.learner, config.mdp, config.observation
     n_maps = bank.occupancy.shape[0]
     grid_shape = tuple(int(s) for s in bank.occupancy.shape[1:])
     obs_size = ocfg.size(grid_shape)  # type: ignore[arg-type]
+    check_training_memory(
+        config,
+        obs_size,
+        n_maps=n_maps,
+        grid_shape=grid_shape,  # type: ignore[arg-type]
+    )
     episodes = config.episodes
     optimizer = make_optimizer(lcfg)
     batch_size = lcfg.effective_batch

@@ -10,12 +10,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+from uavnav.errors import RunFolderError
 from uavnav.io import write_text
 from uavnav.report.animation import write_animation
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import write_figures
 from uavnav.report.markdown import to_html
-from uavnav.report.rundata import RunData, load_run
+from uavnav.report.rundata import RESUME_HINT, RunData, load_run, read_json
 from uavnav.report.summary import DEFINITIONS, summarize_run
 from uavnav.report.viewer import write_viewer
 
@@ -103,12 +104,22 @@ def generalisation_section(root: Path) -> list[str]:
     """Held-out-map results of a generalist checkpoint (``generalist.json``), when present.
 
     One row per entry of ``policies`` (A*, each policy plain and with the visit memory, the
-    rule-only references), so the report shows what ``uavnav evaluate`` printed.
+    rule-only references), so the report shows what ``uavnav evaluate`` printed. A file that is
+    not such a record is refused (RunFolderError naming it).
     """
     path = root / "generalist.json"
     if not path.is_file():
         return []
-    result = json.loads(path.read_text())
+    result = read_json(path, "held-out evaluation of the generalist")
+    try:
+        return _generalisation_lines(root, result)
+    except (KeyError, TypeError, IndexError, AttributeError, ValueError) as exc:
+        raise RunFolderError(
+            f"{path} is not a `uavnav evaluate` record (see docs/run-folder.md): {exc!r}"
+        ) from exc
+
+
+def _generalisation_lines(root: Path, result: Any) -> list[str]:
     lines = [
         "## Generalisation to maps never seen in training",
         "",
@@ -149,6 +160,20 @@ def generalisation_section(root: Path) -> list[str]:
     return lines
 
 
+def missing_lines(summary: dict[str, Any]) -> list[str]:
+    """One visible line per learner the run lists but did not finish (none when complete)."""
+    reasons = summary.get("missing_reasons", {})
+    if not reasons:
+        return []
+    return [
+        *(f"- **missing: {name} ({why})**" for name, why in reasons.items()),
+        "",
+        f"{RESUME_HINT}; until then the tables, figures and claims below leave "
+        f"{'it' if len(reasons) == 1 else 'them'} out.",
+        "",
+    ]
+
+
 def render_markdown(
     run: RunData, summary: dict[str, Any], figures: list[Path], animation: list[Path]
 ) -> str:
@@ -166,6 +191,7 @@ def render_markdown(
         f"({summary['references']['astar']['length']:.2f} cells), any-angle "
         f"{summary['references']['anyangle']['length']:.2f} cells.",
         "",
+        *missing_lines(summary),
         "## Results per learner",
         "",
         f"Each cell: interquartile mean over seeds [{conf} percentile bootstrap CI, "
@@ -226,6 +252,7 @@ def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Pat
     """
     cfg = config or ReportConfig()
     run = load_run(run_dir)
+    generalisation_section(run.root)  # refuse a malformed generalist.json before drawing
     summary = summarize_run(run, cfg)
     write_text(run.root / "summary.json", json.dumps(summary, indent=2))
     figures = write_figures(run, summary, run.root / "figures", cfg)

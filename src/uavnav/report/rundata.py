@@ -10,9 +10,10 @@ from __future__ import annotations
 import csv
 import json
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
@@ -21,6 +22,8 @@ from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
 from uavnav.report.style import learner_order
 from uavnav.runs import METRIC_COLUMNS
+
+T = TypeVar("T")
 
 #: The numeric per-episode curves of ``metrics.csv``.
 CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
@@ -120,7 +123,7 @@ class Reference:
 
 @dataclass(frozen=True)
 class RunData:
-    """A finished compare run, validated."""
+    """A compare run, validated: the learners trained to the end, and those that are not."""
 
     root: Path
     grid: GridMap
@@ -129,6 +132,10 @@ class RunData:
     config_text: str
     references: dict[str, Reference]
     learners: dict[str, LearnerRun]
+    missing: dict[str, str] = field(default_factory=dict)
+    """Learners the run lists (manifest ``variants``) or began, but that have no ``eval.json``
+    (or were never flown), with why: name → ``"not trained to the end (40 of 100 episodes)"``.
+    The report shows them and leaves them out of every table, figure and claim."""
 
 
 def _need(path: Path, what: str) -> Path:
@@ -140,12 +147,26 @@ def _need(path: Path, what: str) -> Path:
     return path
 
 
-def _read_json(path: Path, what: str) -> Any:
+def read_json(path: Path, what: str) -> Any:
     _need(path, what)
     try:
         return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise RunFolderError(f"{path} is not valid JSON ({what}): {exc}") from exc
+
+
+def _read_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
+    """A YAML mapping and its text; unreadable, corrupt or not a mapping → RunFolderError."""
+    try:
+        text = path.read_text()
+        data = yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise RunFolderError(f"{path} is not valid YAML ({what}): {exc}") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path} must hold a YAML mapping ({what})")
+    return data, text
 
 
 def _cells(value: Any, where: str, *, allow_empty: bool = False) -> np.ndarray:
@@ -157,11 +178,56 @@ def _cells(value: Any, where: str, *, allow_empty: bool = False) -> np.ndarray:
     return arr
 
 
-def read_metrics(path: Path, variant: str) -> dict[int, SeedMetrics]:
-    """Parse ``metrics.csv`` into one :class:`SeedMetrics` per seed."""
+def read_metrics(path: Path, variant: str, episodes: int | None = None) -> dict[int, SeedMetrics]:
+    """Parse ``metrics.csv`` into one :class:`SeedMetrics` per seed.
+
+    A file cut short (a row with fewer fields, seeds with different numbers of episodes, or
+    fewer than ``episodes`` per seed) or not readable as CSV is refused, naming it.
+    """
     _need(path, "training metrics")
+    try:
+        rows = _read_metric_rows(path, variant)
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise RunFolderError(f"{path} is not a readable CSV file: {exc}") from exc
+    if not rows:
+        raise RunFolderError(f"{path} has no episodes")
+    counts = {seed: len(seed_rows) for seed, seed_rows in rows.items()}
+    if len(set(counts.values())) > 1:
+        raise RunFolderError(
+            f"{path} is truncated or corrupt: seeds have different numbers of episodes "
+            f"({', '.join(f'seed {s}: {n}' for s, n in sorted(counts.items()))})"
+        )
+    if episodes is not None and min(counts.values()) != episodes:
+        raise RunFolderError(
+            f"{path} is truncated or corrupt: {min(counts.values())} episodes per seed, the "
+            f"learner's config.yaml says {episodes}"
+        )
+    out: dict[int, SeedMetrics] = {}
+    for seed, seed_rows in rows.items():
+        try:
+            episode = np.array([int(r["episode"]) for r in seed_rows])
+            cols = {
+                c: np.array([float(r[c]) if r[c] != "" else math.nan for r in seed_rows])
+                for c in (*CURVES, "success")
+            }
+        except ValueError as exc:
+            raise RunFolderError(f"{path}, seed {seed}: a value is not a number ({exc})") from exc
+        if len(np.unique(episode)) != len(episode):
+            raise RunFolderError(f"{path}, seed {seed}: an episode appears twice")
+        order = np.argsort(episode, kind="stable")
+        out[seed] = SeedMetrics(
+            seed=seed, episode=episode[order], columns={c: v[order] for c, v in cols.items()}
+        )
+    return out
+
+
+#: Key under which DictReader puts the fields of a row beyond the header's.
+_EXTRA = "\0extra"
+
+
+def _read_metric_rows(path: Path, variant: str) -> dict[int, list[dict[str, str]]]:
     with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
+        reader = csv.DictReader(fh, restkey=_EXTRA, restval=None)
         header = reader.fieldnames or []
         missing = [c for c in METRIC_COLUMNS if c not in header]
         if missing:
@@ -169,7 +235,15 @@ def read_metrics(path: Path, variant: str) -> dict[int, SeedMetrics]:
                 f"{path} lacks column(s) {missing}; expected {', '.join(METRIC_COLUMNS)}"
             )
         rows: dict[int, list[dict[str, str]]] = {}
-        for line, row in enumerate(reader, start=2):
+        for row in reader:
+            line = reader.line_num
+            extra = row.pop(_EXTRA, None)
+            if extra is not None or any(v is None for v in row.values()):
+                fields = sum(v is not None for v in row.values()) + len(extra or [])
+                raise RunFolderError(
+                    f"{path} line {line} has {fields} fields, the header {len(header)}: the file "
+                    "is truncated or corrupt"
+                )
             if row["variant"] != variant:
                 raise RunFolderError(
                     f"{path} line {line}: variant {row['variant']!r}, expected {variant!r} "
@@ -181,28 +255,12 @@ def read_metrics(path: Path, variant: str) -> dict[int, SeedMetrics]:
                 raise RunFolderError(
                     f"{path} line {line}: seed {row['seed']!r} is not an integer"
                 ) from None
-    if not rows:
-        raise RunFolderError(f"{path} has no episodes")
-    out: dict[int, SeedMetrics] = {}
-    for seed, seed_rows in rows.items():
-        try:
-            episode = np.array([int(r["episode"]) for r in seed_rows])
-            cols = {
-                c: np.array([float(r[c]) if r[c] != "" else math.nan for r in seed_rows])
-                for c in (*CURVES, "success")
-            }
-        except ValueError as exc:
-            raise RunFolderError(f"{path}, seed {seed}: a value is not a number ({exc})") from exc
-        order = np.argsort(episode, kind="stable")
-        out[seed] = SeedMetrics(
-            seed=seed, episode=episode[order], columns={c: v[order] for c, v in cols.items()}
-        )
-    return out
+    return rows
 
 
 def read_eval(path: Path, grid: GridMap) -> dict[int, GreedyEval]:
     """Parse ``eval.json``; greedy action fields must have the map's shape."""
-    data = _read_json(path, "greedy evaluation")
+    data = read_json(path, "greedy evaluation")
     seeds = data.get("seeds") if isinstance(data, dict) else None
     if not isinstance(seeds, list) or not seeds:
         raise RunFolderError(f"{path} must hold a non-empty list under 'seeds'")
@@ -238,7 +296,7 @@ def read_eval(path: Path, grid: GridMap) -> dict[int, GreedyEval]:
 
 def read_flights(path: Path) -> list[Flight]:
     """Parse a ``flight.json`` list of flown paths."""
-    data = _read_json(path, "flight records")
+    data = read_json(path, "flight records")
     if not isinstance(data, list):
         raise RunFolderError(f"{path} must hold a list of flight records")
     out = []
@@ -273,7 +331,7 @@ def read_flights(path: Path) -> list[Flight]:
 
 def read_references(path: Path) -> dict[str, Reference]:
     """Parse ``references.json`` (A* and any-angle)."""
-    data = _read_json(path, "planner references")
+    data = read_json(path, "planner references")
     out = {}
     for name in ("astar", "anyangle"):
         rec = data.get(name) if isinstance(data, dict) else None
@@ -287,41 +345,127 @@ def read_references(path: Path) -> dict[str, Reference]:
     return out
 
 
+def _learner_episodes(folder: Path) -> int | None:
+    """``episodes`` of a learner's own ``config.yaml`` (None when the folder has none)."""
+    path = folder / "config.yaml"
+    if not path.is_file():
+        return None
+    config, _ = _read_yaml(path, "the learner's resolved config")
+    episodes = config.get("episodes")
+    if episodes is not None and not isinstance(episodes, int):
+        raise RunFolderError(f"{path}: episodes must be an integer, got {episodes!r}")
+    return episodes
+
+
+def _episodes_done(folder: Path) -> int | None:
+    """What ``checkpoints/progress.json`` records (None: no readable record)."""
+    path = folder / "checkpoints" / "progress.json"
+    try:
+        done = json.loads(path.read_text()).get("episodes_done")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+        return None
+    return done if isinstance(done, int) else None
+
+
+def unfinished_reason(folder: Path) -> str:
+    """Why a learner's folder (``train/<variant>``, without ``eval.json``) is not reportable."""
+    if not folder.is_dir():
+        return "not trained to the end: not started"
+    done = _episodes_done(folder)
+    try:
+        episodes = _learner_episodes(folder)
+    except RunFolderError:
+        episodes = None
+    if done is None:
+        return "not trained to the end: no episode checkpointed"
+    of = f" of {episodes}" if episodes is not None else ""
+    return f"not trained to the end: {done}{of} episodes"
+
+
+#: What the report suggests for learners that are missing.
+RESUME_HINT = (
+    "`uavnav compare MAP --out DIR --resume` (with the run's options) trains what is missing"
+)
+
+
+def expected_learners(manifest: dict[str, Any], train: Path) -> list[str]:
+    """The learners of a compare run: those its manifest lists (``variants``) and any other
+    ``train/<variant>/`` folder, in report order."""
+    listed = manifest.get("variants")
+    names = set(listed) if isinstance(listed, list) else set()
+    if train.is_dir():
+        names |= {p.name for p in train.iterdir() if p.is_dir()}
+    return learner_order(sorted(str(n) for n in names))
+
+
+def _whole(path: Path, read: Callable[..., T], *args: Any) -> T:
+    """``read(path, *args)``, with any shape a record should not have (a number where a list
+    belongs, a missing key deeper down) refused as a RunFolderError naming the file."""
+    try:
+        return read(path, *args)
+    except RunFolderError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise RunFolderError(
+            f"{path} is truncated or corrupt (see docs/run-folder.md): {exc!r}"
+        ) from exc
+
+
 def load_run(run_dir: str | Path) -> RunData:
-    """Read and check every file of a finished compare run."""
+    """Read and check every file of a compare run.
+
+    A learner without ``eval.json`` (not trained to the end), or trained but never flown, is
+    listed in :attr:`RunData.missing` instead of refused, so a killed comparison can still be
+    reported; a run with no finished learner at all is refused. Files that exist must be whole:
+    a corrupt manifest, config, metrics, evaluation or flight file is refused, naming it.
+    """
     root = Path(run_dir)
     if not root.is_dir():
         raise RunFolderError(f"run folder {root} does not exist or is not a folder")
-    manifest = _read_json(root / "manifest.json", "run manifest")
+    manifest = read_json(root / "manifest.json", "run manifest")
+    if not isinstance(manifest, dict):
+        raise RunFolderError(f"{root / 'manifest.json'} must hold a JSON object (run manifest)")
     config_path = _need(root / "config.yaml", "resolved config")
-    config_text = config_path.read_text()
-    try:
-        config = yaml.safe_load(config_text) or {}
-    except yaml.YAMLError as exc:
-        raise RunFolderError(f"{config_path} is not valid YAML: {exc}") from exc
+    config, config_text = _read_yaml(config_path, "resolved config")
     map_path = _need(root / "map.npz", "map saved by the compare run")
     try:
         grid = GridMap.load(map_path, name=(manifest.get("map") or {}).get("name"))
     except MapError as exc:
         raise RunFolderError(f"{map_path}: {exc}") from exc
-    references = read_references(root / "references.json")
-    train = _need(root / "train", "folder")
-    names = sorted(p.name for p in train.iterdir() if p.is_dir())
+    references = _whole(root / "references.json", read_references)
+    train = root / "train"
+    names = expected_learners(manifest, train)
     if not names:
+        _need(train, "folder")
         raise RunFolderError(f"{train} holds no learner folder (train/<variant>/ expected)")
     learners: dict[str, LearnerRun] = {}
-    for name in learner_order(names):
-        metrics = read_metrics(train / name / "metrics.csv", name)
-        evals = read_eval(train / name / "eval.json", grid)
+    missing: dict[str, str] = {}
+    for name in names:
+        folder = train / name
+        if not (folder / "eval.json").is_file():
+            missing[name] = unfinished_reason(folder)
+            continue
+        metrics = read_metrics(folder / "metrics.csv", name, _learner_episodes(folder))
+        evals = _whole(folder / "eval.json", read_eval, grid)
+        if set(evals) != set(metrics):
+            raise RunFolderError(
+                f"{folder}: eval.json has seeds {sorted(evals)}, metrics.csv {sorted(metrics)}; "
+                "one of them is truncated or from another run"
+            )
         flight_path = root / "flight" / f"{name}.json"
         if flight_path.exists():
-            flights = read_flights(flight_path)
+            flights = _whole(flight_path, read_flights)
         elif any(e.success for e in evals.values()):
-            _need(flight_path, f"flights of {name}'s successful greedy paths")
-            flights = []
+            missing[name] = f"trained but not flown: flight/{name}.json is absent"
+            continue
         else:
             flights = []
         learners[name] = LearnerRun(name=name, metrics=metrics, evals=evals, flights=flights)
+    if not learners:
+        listed = ", ".join(f"{n} ({why})" for n, why in missing.items())
+        raise RunFolderError(
+            f"{root} has no learner trained to the end, nothing to report: {listed}; {RESUME_HINT}"
+        )
     return RunData(
         root=root,
         grid=grid,
@@ -330,4 +474,5 @@ def load_run(run_dir: str | Path) -> RunData:
         config_text=config_text,
         references=references,
         learners=learners,
+        missing=missing,
     )

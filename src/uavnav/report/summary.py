@@ -160,6 +160,9 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
     baselines = [n for n in PAPER_LEARNERS if n in learners and n != "proposed"]
     prop = learners.get("proposed")
     if prop is None:
+        if "proposed" in run.missing:
+            text = f"The `proposed` learner is missing ({run.missing['proposed']})."
+            return [_claim("all", "inconclusive", text)]
         return [_claim("all", "inconclusive", "The run has no `proposed` learner.")]
 
     # 1. proposed reaches 100 % success after 1500 episodes.
@@ -216,6 +219,10 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
         text = "; ".join(parts) + "."
         if verdict == "inconclusive":
             text += f" The run is shorter than the paper's {PAPER_OTHERS_EPISODES} episodes."
+        absent = [n for n in PAPER_LEARNERS if n in run.missing and n != "proposed"]
+        if absent:
+            text += f" Missing (not in this check): {', '.join(absent)}."
+            verdict = "inconclusive" if verdict == "agrees" else verdict
         claims.append(_claim(c2, verdict, text))
 
     # 3. proposed flies the shortest path, about 10.72 grid units.
@@ -240,7 +247,11 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
             f"Proposed's waypoint path is {mine:.2f} grid units (IQM), {relation} the "
             f"shortest other learner, {best_other}, at {theirs:.2f}."
         )
-        claims.append(_claim(c3, "agrees" if mine < theirs else "disagrees", text))
+        verdict = "agrees" if mine < theirs else "disagrees"
+        if run.missing and verdict == "agrees":  # a missing learner might fly shorter
+            text += f" Missing (not compared): {', '.join(run.missing)}."
+            verdict = "inconclusive"
+        claims.append(_claim(c3, verdict, text))
     c4 = f"proposed's path is about {PAPER_LENGTH_CELLS} grid units (paper's map)"
     length = lengths.get("proposed")
     if length is None:
@@ -286,6 +297,8 @@ def summarize_run(run: RunData, config: ReportConfig | None = None) -> dict[str,
             k: {"steps": r.steps, "length": r.length} for k, r in run.references.items()
         },
         "learners": learners,
+        "missing": list(run.missing),
+        "missing_reasons": dict(run.missing),
         "proposed_vs": compare_proposed(learners, config),
         "claims": check_claims(run, learners),
     }
