@@ -12,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from uavnav.config import to_dict
 from uavnav.errors import ConfigError
 from uavnav.flight.mission import FlightConfig
@@ -91,18 +93,46 @@ class CompareConfig:
         )
 
 
-def references(grid: GridMap) -> dict[str, dict[str, object]]:
-    """A* (optimal steps) and any-angle (shortest length) references, lengths after pruning."""
+def references(grid: GridMap, mdp: MDPConfig | None = None) -> dict[str, dict[str, object]]:
+    """A* (optimal steps) and any-angle (shortest length) references, lengths after pruning,
+    and the learning-free rule's own greedy roll-out without (``rule``) and with
+    (``rule_memory``) the per-episode visit memory: what a learner achieves beyond these is
+    learned."""
     from uavnav.plan.anyangle import anyangle
     from uavnav.plan.astar import astar
 
-    out = {}
+    out: dict[str, dict[str, object]] = {}
     for name, result in (("astar", astar(grid)), ("anyangle", anyangle(grid))):
         record = result.to_json()
         record["grid_length"] = record["length"]
         record["length"] = round(result.pruned_length, 6)
         out[name] = record
+    out["rule"] = rule_reference(grid, mdp or MDPConfig(), visit_memory=False)
+    out["rule_memory"] = rule_reference(grid, mdp or MDPConfig(), visit_memory=True)
     return out
+
+
+def rule_reference(grid: GridMap, mdp: MDPConfig, *, visit_memory: bool) -> dict[str, object]:
+    """The rule alone (step to the valid neighbour nearest the goal) from the start:
+    ``{"success", "steps", "outcome", "cells", "length", "grid_length", "waypoints"}``; the path
+    and its lengths only when it arrives (``length`` after waypoint pruning, as for the
+    planners)."""
+    from uavnav.learn.generalize import OUTCOME_NAMES, rule_rollouts
+    from uavnav.learn.train import map_bank
+    from uavnav.plan.waypoints import path_length, prune_waypoints
+
+    batch = rule_rollouts(map_bank(grid), mdp, visit_memory=visit_memory)
+    steps = int(batch.steps[0, 0])
+    outcome = OUTCOME_NAMES[int(batch.outcome[0, 0])]
+    record: dict[str, object] = {"success": outcome == "goal", "steps": steps, "outcome": outcome}
+    if outcome == "goal":
+        cells = np.asarray(batch.paths[0, 0, : steps + 1])
+        waypoints = prune_waypoints(grid.occupancy, cells)
+        record["cells"] = cells.tolist()
+        record["grid_length"] = round(path_length(cells), 6)
+        record["length"] = round(path_length(waypoints), 6)
+        record["waypoints"] = waypoints.tolist()
+    return record
 
 
 def fly_learner(grid: GridMap, evaluation: dict, flight: FlightConfig) -> list[dict]:
@@ -167,7 +197,7 @@ def compare(
     )
     if not resumed:
         grid.save(out / "map.npz")
-    write_json(out / "references.json", references(grid))
+    write_json(out / "references.json", references(grid, config.mdp))
     for variant in config.learners():
         folder = out / "train" / variant
         if (folder / "eval.json").is_file():

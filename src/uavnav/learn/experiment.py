@@ -133,11 +133,62 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
                 "greedy_actions": field.tolist(),
             }
         )
-    return {
+    evaluation: dict[str, object] = {
         "variant": config.variant,
         "map": grid.describe(),
         "astar_steps": astar(grid).steps,
         "seeds": seeds,
+    }
+    if config.learner.tiebreak:
+        evaluation["learning_vs_rule"] = learning_vs_rule(config, state, grid)
+    return evaluation
+
+
+#: Tie-break δ values at which a trained tie-break learner is also rolled out greedily: 0 is the
+#: network's argmax alone, large δ hands every decision to the rule.
+DELTA_PROBES = (0.0, 0.5, 1.0, 5.0, 20.0)
+
+
+def learning_vs_rule(config: TrainConfig, state: TrainState, grid: GridMap) -> dict[str, object]:
+    """How much of a tie-break learner's greedy roll-out is learned, per seed.
+
+    ``rule_agreement``: the share of its greedy moves (at its own δ) that equal the learning-free
+    rule's (the valid neighbour nearest the goal); ``learned_only``: its roll-out at δ = 0, the
+    network's argmax alone; ``delta_probe``: success and steps at each δ of
+    :data:`DELTA_PROBES` (the same networks, evaluated only).
+    """
+    from uavnav.learn.generalize import OUTCOME_NAMES, greedy_rollouts
+
+    bank = map_bank(grid)
+
+    def rolled(delta: float | None) -> list[dict[str, object]]:
+        batch = greedy_rollouts(state.params, bank, config, delta=delta)
+        out = []
+        for i, seed in enumerate(config.seeds):
+            steps = int(batch.steps[i, 0])
+            out.append(
+                {
+                    "seed": seed,
+                    "success": OUTCOME_NAMES[int(batch.outcome[i, 0])] == "goal",
+                    "steps": steps,
+                    "rule_agreements": int(batch.rule_agreements[i, 0]),
+                }
+            )
+        return out
+
+    own = rolled(None)
+    learned = rolled(0.0)
+    return {
+        "tiebreak_delta": config.learner.tiebreak_delta,
+        "rule_agreement": [r["rule_agreements"] / max(r["steps"], 1) for r in own],  # type: ignore[operator]
+        "learned_only": [{k: r[k] for k in ("seed", "success", "steps")} for r in learned],
+        "delta_probe": [
+            {
+                "delta": d,
+                "seeds": [{k: r[k] for k in ("seed", "success", "steps")} for r in rolled(d)],
+            }
+            for d in DELTA_PROBES
+        ],
     }
 
 

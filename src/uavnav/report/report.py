@@ -52,6 +52,48 @@ def learner_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
+def learning_table(summary: dict[str, Any]) -> list[str]:
+    """Learned or rule? The learning-free rule's own roll-outs beside each tie-break learner's
+    agreement with it, its network alone (δ = 0) and its greedy success at each probed δ."""
+    refs = summary["references"]
+    if "rule" not in refs:
+        return ["This run did not record the rule's roll-out (written by an older uavnav)."]
+    lines = [
+        "| without learning | reaches goal | steps | waypoint length, cells |",
+        "|---|---|---|---|",
+    ]
+    for key, label in (("rule", "rule only"), ("rule_memory", "rule + visit memory")):
+        r = refs[key]
+        length = f"{r['length']:.2f}" if r.get("length") is not None else "–"
+        lines.append(
+            f"| {label} | {'yes' if r['success'] else 'no (' + r['outcome'] + ')'} "
+            f"| {r['steps']} | {length} |"
+        )
+    tied = {n: e for n, e in summary["learners"].items() if "rule_agreement" in e}
+    if not tied:
+        return [*lines, "", "No learner of this run uses the tie-break."]
+    probes = [p["delta"] for p in next(iter(tied.values()))["delta_probe"]]
+    lines += [
+        "",
+        "| tie-break learner (own δ) | greedy success % | moves as the rule % | same path as "
+        "the rule, seeds | network alone (δ = 0): success % | network alone: steps | "
+        + " | ".join(f"success % at δ = {d:g}" for d in probes)
+        + " |",
+        "|" + "---|" * (6 + len(probes)),
+    ]
+    for name, e in tied.items():
+        same = sum(v == 1.0 for v in e["same_path_as_rule"]["values"])
+        probe = " | ".join(f"{100 * p['greedy_success']:.0f}" for p in e["delta_probe"])
+        lines.append(
+            f"| **{name}** (δ {e['tiebreak_delta']:g}) "
+            f"| {_est(e['greedy_success'], 0, 100, 'mean')} "
+            f"| {_est(e['rule_agreement'], 1, 100)} | {same}/{len(e['seeds'])} "
+            f"| {_est(e['learned_only_success'], 0, 100, 'mean')} "
+            f"| {_est(e['learned_only_steps'], 1)} | {probe} |"
+        )
+    return lines
+
+
 def improvement_table(summary: dict[str, Any]) -> list[str]:
     """P(proposed better than X) [95 % CI] on final return and on flown length."""
     if not summary["proposed_vs"]:
@@ -200,6 +242,14 @@ def render_markdown(
         "the mean over seeds (the share of seeds whose greedy roll-out reached the goal).",
         "",
         *learner_table(summary),
+        "",
+        "## Learned or rule?",
+        "",
+        "The rule steps to the valid neighbour nearest the goal and learns nothing; a learner's "
+        "result is its own only where it does better than the rule, or differs from it. The δ "
+        "columns roll the same trained networks out again with another tie-break δ.",
+        "",
+        *learning_table(summary),
         "",
         "## Probability that proposed beats each learner",
         "",

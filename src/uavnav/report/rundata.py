@@ -95,6 +95,9 @@ class LearnerRun:
     metrics: dict[int, SeedMetrics]
     evals: dict[int, GreedyEval]
     flights: list[Flight]
+    learning_vs_rule: dict[str, Any] | None = None
+    """``eval.json``'s ``learning_vs_rule`` for a tie-break learner (rule agreement, the network
+    alone at δ = 0, the δ probe); None for other learners and runs written before it existed."""
 
     @property
     def seeds(self) -> list[int]:
@@ -132,6 +135,10 @@ class RunData:
     config_text: str
     references: dict[str, Reference]
     learners: dict[str, LearnerRun]
+    rule: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """``references.json``'s ``rule`` and ``rule_memory``: the learning-free rule's greedy
+    roll-out (``success``, ``steps``, ``outcome``; ``length`` and ``waypoints`` when it arrives)
+    without and with the visit memory. Empty for runs written before they were recorded."""
     missing: dict[str, str] = field(default_factory=dict)
     """Learners the run lists (manifest ``variants``) or began, but that have no ``eval.json``
     (or were never flown), with why: name → ``"not trained to the end (40 of 100 episodes)"``.
@@ -345,6 +352,43 @@ def read_references(path: Path) -> dict[str, Reference]:
     return out
 
 
+def read_rule_references(path: Path) -> dict[str, dict[str, Any]]:
+    """``rule`` and ``rule_memory`` of ``references.json`` (absent in older runs: empty)."""
+    data = read_json(path, "planner references")
+    out: dict[str, dict[str, Any]] = {}
+    for name in RULE_REFERENCES:
+        rec = data.get(name) if isinstance(data, dict) else None
+        if rec is None:
+            continue
+        if not isinstance(rec, dict) or any(k not in rec for k in ("success", "steps")):
+            raise RunFolderError(f"{path}: {name!r} must hold {{success, steps, ...}}")
+        for key in ("waypoints", "cells"):
+            if rec["success"] and key in rec:
+                rec = {**rec, key: _cells(rec[key], f"{path} {name}.{key}").astype(np.int64)}
+        out[name] = rec
+    return out
+
+
+def read_learning_vs_rule(path: Path, evals: dict[int, GreedyEval]) -> dict[str, Any] | None:
+    """``learning_vs_rule`` of ``eval.json``, checked against its seeds (None when absent)."""
+    data = read_json(path, "greedy evaluation")
+    rec = data.get("learning_vs_rule") if isinstance(data, dict) else None
+    if rec is None:
+        return None
+    keys = ("rule_agreement", "learned_only", "delta_probe")
+    if not isinstance(rec, dict) or any(k not in rec for k in keys):
+        raise RunFolderError(f"{path}: learning_vs_rule must hold {list(keys)}")
+    if len(rec["rule_agreement"]) != len(evals) or len(rec["learned_only"]) != len(evals):
+        raise RunFolderError(
+            f"{path}: learning_vs_rule lists another number of seeds than 'seeds' ({len(evals)})"
+        )
+    return rec
+
+
+#: The learning-free references of ``references.json``, without and with the visit memory.
+RULE_REFERENCES = ("rule", "rule_memory")
+
+
 def _learner_episodes(folder: Path) -> int | None:
     """``episodes`` of a learner's own ``config.yaml`` (None when the folder has none)."""
     path = folder / "config.yaml"
@@ -460,7 +504,13 @@ def load_run(run_dir: str | Path) -> RunData:
             continue
         else:
             flights = []
-        learners[name] = LearnerRun(name=name, metrics=metrics, evals=evals, flights=flights)
+        learners[name] = LearnerRun(
+            name=name,
+            metrics=metrics,
+            evals=evals,
+            flights=flights,
+            learning_vs_rule=_whole(folder / "eval.json", read_learning_vs_rule, evals),
+        )
     if not learners:
         listed = ", ".join(f"{n} ({why})" for n, why in missing.items())
         raise RunFolderError(
@@ -474,5 +524,6 @@ def load_run(run_dir: str | Path) -> RunData:
         config_text=config_text,
         references=references,
         learners=learners,
+        rule=_whole(root / "references.json", read_rule_references),
         missing=missing,
     )

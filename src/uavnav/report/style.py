@@ -39,6 +39,8 @@ PAPER_LEARNERS: tuple[str, ...] = ("dqn", "dqn-er", "dqn-rs", "proposed")
 REFERENCES: dict[str, dict[str, str]] = {
     "astar": {"label": "A* (6-connected)", "color": "#000000", "linestyle": "--"},
     "anyangle": {"label": "any-angle", "color": "#555555", "linestyle": ":"},
+    "rule": {"label": "rule only", "color": "#b8860b", "linestyle": "-."},
+    "rule_memory": {"label": "rule + visit memory", "color": "#8b5a00", "linestyle": "-."},
 }
 
 OBSTACLE_COLOR = "#8a8a8a"

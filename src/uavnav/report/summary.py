@@ -41,6 +41,13 @@ DEFINITIONS: dict[str, str] = {
     "flown_length_cells": "length of the flown polyline (flight json `flown`, metres), "
     "measured in grid units: sum of |Δ((p − origin) / cell_size)|",
     "tracking_rmse_m": "flight json `rmse_m`, metres",
+    "rule_agreement": "share of a tie-break learner's greedy moves (at its own δ) that equal the "
+    "learning-free rule's: step to the valid neighbour nearest the goal (eval.json "
+    "`learning_vs_rule`)",
+    "learned_only_success": "1 when the seed's greedy roll-out at δ = 0 (the network's argmax "
+    "alone, no tie-break) reached the goal",
+    "learned_only_steps": "steps of that roll-out, for seeds that reached the goal",
+    "same_path_as_rule": "1 when the seed's greedy path is cell for cell the rule's own path",
 }
 
 _HIGHER_IS_BETTER = {"final_return": True, "flown_length_cells": False}
@@ -96,7 +103,7 @@ def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -
         flight_seeds, [flown_length_cells(f, run.grid.cell_size) for f in flights], config
     )
     episodes = [learner.metrics[s].n_episodes for s in seeds]
-    return {
+    out = {
         "seeds": seeds,
         "episodes": episodes,
         "window": windows,
@@ -112,6 +119,42 @@ def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -
         "flown_length_cells": flown,
         "anyangle_length": anyangle.length,
         "tracking_rmse_m": _metric(flight_seeds, [f.rmse_m for f in flights], config),
+    }
+    if learner.learning_vs_rule is not None:
+        out.update(learning_vs_rule(run, learner, config))
+    return out
+
+
+def learning_vs_rule(run: RunData, learner: LearnerRun, config: ReportConfig) -> dict[str, Any]:
+    """How much of a tie-break learner's result is learned: its agreement with the rule, the
+    network alone (δ = 0), whether its path is the rule's, and its greedy success at each probed
+    δ (same networks)."""
+    rec = learner.learning_vs_rule or {}
+    seeds = sorted(learner.evals)
+    alone = {int(r["seed"]): r for r in rec["learned_only"]}
+    rule_cells = run.rule.get("rule", {}).get("cells")
+    same = [
+        float(rule_cells is not None and np.array_equal(learner.evals[s].path, rule_cells))
+        for s in seeds
+    ]
+    return {
+        "tiebreak_delta": rec.get("tiebreak_delta"),
+        "rule_agreement": _metric(seeds, [float(v) for v in rec["rule_agreement"]], config),
+        "learned_only_success": _metric(seeds, [float(alone[s]["success"]) for s in seeds], config),
+        "learned_only_steps": _metric(
+            seeds,
+            [float(alone[s]["steps"]) if alone[s]["success"] else math.nan for s in seeds],
+            config,
+        ),
+        "same_path_as_rule": _metric(seeds, same, config),
+        "delta_probe": [
+            {
+                "delta": p["delta"],
+                "greedy_success": sum(bool(r["success"]) for r in p["seeds"]) / len(p["seeds"]),
+                "greedy_steps": [r["steps"] if r["success"] else None for r in p["seeds"]],
+            }
+            for p in rec["delta_probe"]
+        ],
     }
 
 
@@ -275,7 +318,36 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
         else:
             close = abs(rel) <= LENGTH_TOLERANCE
             claims.append(_claim(c4, "agrees" if close else "disagrees", text))
+    claims.append(learned_claim(run, prop))
     return claims
+
+
+def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:
+    """Not the paper's claim but the test of it: is proposed's greedy path its own, or the path
+    the learning-free rule (nearest valid neighbour) takes without any learning?"""
+    claim = "proposed's greedy path is learned, not the learning-free rule's (uavnav check)"
+    rule = run.rule.get("rule")
+    if rule is None or "same_path_as_rule" not in prop:
+        return _claim(claim, "inconclusive", "The run did not record the rule's roll-out.")
+    n = len(prop["seeds"])
+    ok = sum(v == 1.0 for v in prop["greedy_success"]["values"])
+    same = sum(v == 1.0 for v in prop["same_path_as_rule"]["values"])
+    alone = sum(v == 1.0 for v in prop["learned_only_success"]["values"])
+    agree = prop["rule_agreement"]["iqm"]["value"]
+    rule_text = (
+        f"the rule alone reaches the goal in {rule['steps']} steps"
+        if rule["success"]
+        else f"the rule alone never arrives ({rule['outcome']} after {rule['steps']} steps)"
+    )
+    text = (
+        f"{same} of {n} proposed seeds fly cell for cell the rule's path; {rule_text}; "
+        f"{100 * agree:.0f} % of proposed's greedy moves (IQM over seeds, δ = "
+        f"{prop['tiebreak_delta']}) are the rule's; the network alone (δ = 0) reaches the goal in "
+        f"{alone} of {n} seeds."
+    )
+    if ok == 0:
+        return _claim(claim, "inconclusive", text + " No proposed seed reached the goal.")
+    return _claim(claim, "disagrees" if same == ok else "agrees", text)
 
 
 def summarize_run(run: RunData, config: ReportConfig | None = None) -> dict[str, Any]:
@@ -294,7 +366,11 @@ def summarize_run(run: RunData, config: ReportConfig | None = None) -> dict[str,
         },
         "definitions": DEFINITIONS,
         "references": {
-            k: {"steps": r.steps, "length": r.length} for k, r in run.references.items()
+            **{k: {"steps": r.steps, "length": r.length} for k, r in run.references.items()},
+            **{
+                k: {f: r.get(f) for f in ("success", "steps", "outcome", "length")}
+                for k, r in run.rule.items()
+            },
         },
         "learners": learners,
         "missing": list(run.missing),

@@ -79,6 +79,21 @@ def build_viewer(run: RunData) -> go.Figure:
                 marker=dict(size=3, color=style["color"]),
             )
         )
+    for name, rec in run.rule.items():  # the learning-free rule, where it arrives
+        if rec.get("success") and "cells" in rec:
+            style = REFERENCES[name]
+            p = grid.to_metric(rec["cells"])
+            fig.add_trace(
+                go.Scatter3d(
+                    x=p[:, 0],
+                    y=p[:, 1],
+                    z=p[:, 2],
+                    mode="lines+markers",
+                    name=f"{style['label']}, no learning ({rec['steps']} steps)",
+                    line=dict(color=style["color"], width=3, dash="dashdot"),
+                    marker=dict(size=2, color=style["color"]),
+                )
+            )
     for name, learner in run.learners.items():
         color = learner_color(name)
         for seed in sorted(learner.evals):
