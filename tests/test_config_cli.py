@@ -40,3 +40,94 @@ def test_unknown_kind_is_refused() -> None:
     result = CliRunner().invoke(app, ["config", "nope"])
     assert result.exit_code != 0
     assert "unknown config kind" in str(result.exception)
+
+
+# -- read_yaml: every bad --config file is one ConfigError naming the file ------------------------
+def _config_error(tmp_path, data: bytes) -> str:
+    from uavnav.config import read_yaml
+    from uavnav.errors import ConfigError
+
+    path = tmp_path / "run.yaml"
+    path.write_bytes(data)
+    with pytest.raises(ConfigError) as info:
+        read_yaml(path)
+    assert str(path) in str(info.value)
+    return str(info.value)
+
+
+def test_config_not_utf8_is_a_config_error(tmp_path) -> None:
+    message = _config_error(tmp_path, b"seeds: 2\nlabel: caf\xe9\n")
+    assert "is not UTF-8 text (byte 0xe9 at offset 19)" in message
+
+
+def test_config_repeated_key_names_the_key_and_line(tmp_path) -> None:
+    message = _config_error(tmp_path, b"learner:\n  lr: 0.1\n  gamma: 0.9\n  lr: 0.2\n")
+    assert "line 4, column 3: duplicate key 'lr' (first given on line 2)" in message
+    message = _config_error(tmp_path, b"seeds: 1\nepisodes: 3\nseeds: 2\n")
+    assert "duplicate key 'seeds'" in message and "line 3" in message
+
+
+@pytest.mark.parametrize(
+    ("data", "expected"),
+    [
+        (b"seeds: [1, 2\n", "line 2, column 1"),
+        (b"- 1\n- 2\n", "must hold a mapping at the top level"),
+        (b"learner:\n  1: 2\n", "key 1 inside 'learner' must be a string"),
+        (b"yes: 1\n", "key True must be a string"),
+        (b"a: 2024-13-45\n", "bad date '2024-13-45'"),
+        (b"a: \x00\n", "special characters are not allowed"),
+        (b"[" * 5000, "nested too deeply"),
+    ],
+)
+def test_config_bad_yaml_is_one_line(tmp_path, data: bytes, expected: str) -> None:
+    message = _config_error(tmp_path, data)
+    assert expected in message and "\n" not in message
+
+
+def test_config_folder_and_missing_file(tmp_path) -> None:
+    from uavnav.config import read_yaml
+    from uavnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="is a folder, not a file"):
+        read_yaml(tmp_path)
+    with pytest.raises(ConfigError, match="does not exist"):
+        read_yaml(tmp_path / "nope.yaml")
+
+
+def test_config_merge_keys_may_be_overridden(tmp_path) -> None:
+    from uavnav.config import read_yaml, safe_load_unique
+
+    path = tmp_path / "run.yaml"
+    path.write_text("base: &b {lr: 0.1, gamma: 0.9}\nlearner:\n  <<: *b\n  lr: 0.2\n")
+    assert read_yaml(path)["learner"] == {"lr": 0.2, "gamma": 0.9}
+    assert safe_load_unique("", "x") is None
+
+
+def test_train_with_a_non_utf8_config_prints_one_line(tmp_path, capsys) -> None:
+    from uavnav.cli import main
+
+    path = tmp_path / "run.yaml"
+    path.write_bytes(b"seeds: 2\n# \xff\n")
+    with pytest.raises(SystemExit) as info:
+        main(["train", "--config", str(path), "--out", str(tmp_path / "run")])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: config file") and "not UTF-8" in err and "\n" not in err
+
+
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [
+        ("seeds=.inf", "seeds[0]"),
+        ("episodes=.nan", "episodes"),
+        ("episodes=1" + "0" * 400, "episodes"),
+        ("learner.l2=1" + "0" * 400, "learner.l2"),
+        ("learner.hidden=[1, 2", "learner.hidden"),
+        ("learner.learning_rate=.nan", "learner.learning_rate"),
+    ],
+)
+def test_values_no_number_can_hold_are_config_errors(override: str, field: str) -> None:
+    from uavnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        train_config(None, overrides=[override])

@@ -13,6 +13,8 @@ import ast
 import dataclasses
 import inspect
 import itertools
+import math
+import os
 import types
 import typing
 from pathlib import Path
@@ -20,7 +22,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from uavnav.errors import ConfigError
+from uavnav.errors import ConfigError, UavnavError
 
 T = TypeVar("T")
 
@@ -78,7 +80,12 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         return from_dict(tp, value, where)
     if origin is tuple:
         if isinstance(value, str):
-            value = yaml.safe_load(value) if value.strip().startswith("[") else value.split(",")
+            try:
+                value = (
+                    yaml.safe_load(value) if value.strip().startswith("[") else value.split(",")
+                )
+            except yaml.YAMLError:
+                raise ConfigError(f"{where} must be a list like [1, 2], got {value!r}") from None
         if not isinstance(value, (list, tuple)):
             value = [value]
         if len(args) == 2 and args[1] is Ellipsis:
@@ -100,9 +107,9 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
             raise ConfigError(f"{where} must be an integer, got {value!r}")
         try:
             as_float = float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ConfigError(f"{where} must be an integer, got {value!r}") from None
-        if as_float != int(as_float):
+        if not math.isfinite(as_float) or as_float != int(as_float):
             raise ConfigError(f"{where} must be an integer, got {value!r}")
         return int(as_float)
     if tp is float:
@@ -110,7 +117,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
             raise ConfigError(f"{where} must be a number, got {value!r}")
         try:
             return float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ConfigError(f"{where} must be a number, got {value!r}") from None
     if tp is str:
         if not isinstance(value, (str, int, float)):
@@ -180,17 +187,122 @@ def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping; problems name the file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, except that a mapping may not repeat a key (PyYAML keeps the last)
+    and a bad date names its line instead of escaping as a bare ValueError."""
+
+    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, yaml.Mark] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue  # ``<<: *base`` may be overridden by the keys beside it
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping",
+                        node.start_mark,
+                        f"found an unhashable key {key!r}",
+                        key_node.start_mark,
+                    ) from None
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping",
+                        node.start_mark,
+                        f"duplicate key {key!r} (first given on line {first.line + 1})",
+                        key_node.start_mark,
+                    )
+                seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep=deep)  # type: ignore[arg-type]
+
+    def construct_yaml_timestamp(self, node: yaml.Node) -> Any:
+        try:
+            return super().construct_yaml_timestamp(node)  # type: ignore[arg-type]
+        except (ValueError, OverflowError) as exc:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"bad date {node.value!r}: {exc}", node.start_mark
+            ) from None
+
+
+_UniqueKeyLoader.add_constructor(
+    "tag:yaml.org,2002:timestamp", _UniqueKeyLoader.construct_yaml_timestamp
+)
+
+
+def yaml_problem(exc: BaseException) -> str:
+    """One line: where in the text and what is wrong (PyYAML's messages span several lines)."""
+    if isinstance(exc, yaml.MarkedYAMLError):
+        mark = exc.problem_mark or exc.context_mark
+        problem = exc.problem or exc.context or "invalid YAML"
+        if exc.context and exc.problem and not exc.context.startswith("while constructing"):
+            problem = f"{problem} ({exc.context})"
+        if mark is not None:
+            return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
+        return str(problem)
+    if isinstance(exc, yaml.reader.ReaderError):
+        char = exc.character if isinstance(exc.character, int) else ord(exc.character)
+        return f"character {exc.position}: {exc.reason} (#x{char:04x})"
+    if isinstance(exc, RecursionError):
+        return "it is nested too deeply"
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def safe_load_unique(text: str, where: str, error: type[UavnavError] = ConfigError) -> Any:
+    """``yaml.safe_load`` that refuses a repeated key; any problem raises ``error`` whose
+    message starts with ``where`` (e.g. ``"config file run.yaml"``) and names the line."""
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass
+    except Exception as exc:  # PyYAML and the constructors it calls raise several types
+        raise error(f"{where} is not valid YAML: {yaml_problem(exc)}") from None
+
+
+def read_text(path: str | Path, where: str, error: type[UavnavError] = ConfigError) -> str:
+    """The UTF-8 text of a file; a missing file, a folder or other bytes raise ``error``."""
+    path = Path(path)
+    if os.path.isdir(path):
+        raise error(f"{where} is a folder, not a file")
+    if not os.path.isfile(path):
+        raise error(f"{where} does not exist")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{where} cannot be read: {exc.strerror or exc}") from None
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{where} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
+        ) from None
+
+
+def _string_keys(data: Any, where: str, at: str = "") -> None:
+    """Refuse a mapping key that is not a string (``yes:`` or ``1:`` in a config file)."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            if not isinstance(key, str):
+                inside = f" inside {at!r}" if at else ""
+                raise ConfigError(
+                    f"{where}: key {key!r}{inside} must be a string (quote it), "
+                    f"got {type(key).__name__}"
+                )
+            _string_keys(value, where, f"{at}.{key}" if at else key)
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            _string_keys(value, where, f"{at}[{i}]")
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping; problems (missing file, not UTF-8, bad YAML, a repeated key, a
+    key that is not a string, no mapping at the top) raise :class:`ConfigError` naming the
+    file."""
+    path = Path(path)
+    where = f"config file {path}"
+    data = safe_load_unique(read_text(path, where), where) or {}
     if not isinstance(data, dict):
-        raise ConfigError(f"config file {path} must hold a mapping at the top level")
+        raise ConfigError(f"{where} must hold a mapping at the top level")
+    _string_keys(data, where)
     return data
 
 

@@ -40,3 +40,72 @@ def test_read_waypoints_formats_and_errors(tmp_path):
         read_waypoints(bad)
     with pytest.raises(TrajectoryError, match="does not exist"):
         read_waypoints(tmp_path / "missing.csv")
+
+
+# -- read_waypoints: every bad file is one TrajectoryError naming the file and the row ------------
+@pytest.mark.parametrize(
+    ("name", "body", "message"),
+    [
+        ("ragged.json", "[[0, 0, 1], [1, 2]]", r"row 1 must be \[x, y, z\] \(3 numbers, metres\)"),
+        ("strings.json", '[[0, 0, 1], [1, "2", 3]]', r"row 1 must be \[x, y, z\].*\"2\""),
+        ("nested.json", '{"waypoints_m": [[0, 0, 1], {"x": 1}]}', r"row 1 must be \[x, y, z\]"),
+        ("deep.json", "[[0, 0, 1], [1, [2], 3]]", r"row 1 must be \[x, y, z\]"),
+        ("nan.json", "[[0, 0, 1], [NaN, 1, 2]]", "row 1: x = nan is not a finite number"),
+        ("inf.json", "[[0, 0, 1], [1, -Infinity, 2]]", "row 1: y = -inf is not a finite number"),
+        ("one.json", "[[0, 0, 1]]", "at least 2 of them; got 1"),
+        ("empty.json", "[]", "at least 2 of them; got 0"),
+        ("far.json", "[[0, 0, 1], [1e12, 0, 1]]", r"row 1: x = 1e\+12 m is farther than 1e\+06 m"),
+        ("huge.json", "[[0, 0, 1], [0, 0, 1" + "0" * 400 + "]]", "z is an integer too large"),
+        ("record.json", '[{"label": "astar"}]', "record 0 .* has no 'waypoints_m' list"),
+        ("object.json", '{"points": []}', "without a 'waypoints_m' or 'waypoints' list"),
+        ("scalar.json", "3", "must be a list of rows of x,y,z metres, got int"),
+        ("broken.json", "[[0, 0, 1],", "is not valid JSON: line 1, column 12"),
+        (
+            "ragged.csv",
+            "x,y,z\n0,0,1\n1,2\n",
+            "line 3: expected rows of x,y,z metres .*got 2 field",
+        ),
+        ("word.csv", "0,0,1\n1,abc,2\n", "line 2: field 2 'abc' is not a number"),
+        ("nan.csv", "0,0,1\nnan,1,2\n", "line 2: x = nan is not a finite number"),
+        ("far.csv", "0,0,1\n0,-2e6,1\n", r"line 2: y = -2e\+06 m is farther than"),
+        ("one.csv", "x,y,z\n0,0,1\n", "at least 2 of them; got 1"),
+    ],
+)
+def test_read_waypoints_bad_files(tmp_path, name, body, message):
+    path = tmp_path / name
+    path.write_text(body)
+    with pytest.raises(TrajectoryError, match=message) as info:
+        read_waypoints(path)
+    assert str(path) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_read_waypoints_not_utf8_and_folder(tmp_path):
+    path = tmp_path / "w.csv"
+    path.write_bytes(b"0,0,1\n1,2,3 # caf\xe9\n")
+    with pytest.raises(
+        TrajectoryError, match=r"w\.csv is not UTF-8 text \(byte 0xe9 at offset 17\)"
+    ):
+        read_waypoints(path)
+    with pytest.raises(TrajectoryError, match="is a folder, not a file"):
+        read_waypoints(tmp_path)
+
+
+def test_read_waypoints_csv_with_header_comments_and_blank_lines(tmp_path):
+    path = tmp_path / "w.csv"
+    path.write_text("# mission\nx, y, z\n0, 0, 1  # take-off\n\n3,4,2\n")
+    np.testing.assert_allclose(read_waypoints(path), [[0, 0, 1], [3, 4, 2]])
+    path = tmp_path / "w.json"
+    path.write_text(json.dumps({"waypoints": [[0, 0, 1], [1e6, -1e6, 2]]}))
+    np.testing.assert_allclose(read_waypoints(path), [[0, 0, 1], [1e6, -1e6, 2]])
+
+
+def test_trajectory_command_with_bad_waypoints_prints_one_line(tmp_path, capsys):
+    from uavnav.cli import main
+
+    path = tmp_path / "w.json"
+    path.write_text("[[0, 0, 1], [1e12, 0, 1]]")
+    with pytest.raises(SystemExit) as info:
+        main(["trajectory", str(path), "--out", str(tmp_path / "out")])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: waypoints file") and "MAX_COORDINATE_M" in err

@@ -6,7 +6,6 @@ import json
 from enum import Enum
 from pathlib import Path
 
-import numpy as np
 import typer
 
 from uavnav.errors import TrajectoryError
@@ -15,6 +14,7 @@ from uavnav.export.csv import write_trajectory_csv
 from uavnav.export.qgc import GeoOrigin, write_qgc_plan, write_qgc_wpl
 from uavnav.trajectory.min_derivative import MinSnapTrajectory
 from uavnav.trajectory.timing import optimize_durations, trapezoidal_durations
+from uavnav.trajectory.waypoints_file import read_waypoints
 
 
 class YawMode(str, Enum):
@@ -22,34 +22,6 @@ class YawMode(str, Enum):
 
     hold = "hold"
     velocity = "velocity"
-
-
-def read_waypoints(path: Path) -> np.ndarray:
-    """(N, 3) metres from a CSV (x,y,z per row, optional header) or JSON (list or flight.json)."""
-    if not path.is_file():
-        raise TrajectoryError(f"waypoints file {path} does not exist")
-    if path.suffix.lower() == ".json":
-        try:
-            data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise TrajectoryError(f"waypoints file {path} is not valid JSON: {exc}") from exc
-        if isinstance(data, list) and data and isinstance(data[0], dict):
-            data = data[0].get("waypoints_m")  # a flight.json record
-        elif isinstance(data, dict):
-            data = data.get("waypoints_m", data.get("waypoints"))
-        points = np.asarray(data, dtype=float) if data is not None else np.zeros((0,))
-    else:
-        try:
-            points = np.genfromtxt(path, delimiter=",", comments="#", ndmin=2)
-        except ValueError as exc:
-            raise TrajectoryError(f"waypoints file {path} is not x,y,z CSV: {exc}") from exc
-        if points.size and np.all(np.isnan(points[0])):
-            points = points[1:]  # header line
-    if points.ndim != 2 or points.shape[1] != 3:
-        raise TrajectoryError(
-            f"waypoints file {path} must hold N rows of x,y,z metres, got shape {points.shape}"
-        )
-    return points
 
 
 def trajectory(
@@ -65,10 +37,17 @@ def trajectory(
     lat: float = typer.Option(47.3977, "--lat", help="Latitude of the metric origin (deg)."),
     lon: float = typer.Option(8.5456, "--lon", help="Longitude of the metric origin (deg)."),
     alt: float = typer.Option(488.0, "--alt", help="Ellipsoidal height of the origin (m)."),
+    force: bool = typer.Option(False, "--force", help="Replace existing export files in --out."),
 ) -> None:
     """Solve a minimum-snap trajectory through WAYPOINTS and write trajectory.csv,
     crazyswarm.csv, mission.waypoints and mission.plan into --out (x east, y north, z up)."""
+    from uavnav.runs import refuse_overwrite
+
     origin = GeoOrigin(latitude_deg=lat, longitude_deg=lon, altitude_m=alt)
+    if out.exists() and not out.is_dir():
+        raise TrajectoryError(f"--out {out} is a file; give a folder for the exports")
+    names = ("trajectory.csv", "crazyswarm.csv", "mission.waypoints", "mission.plan")
+    refuse_overwrite([out / name for name in names], force)
     points = read_waypoints(waypoints_file)
     durations = trapezoidal_durations(points, v_max, a_max)
     if optimize:

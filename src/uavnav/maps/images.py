@@ -27,6 +27,7 @@ already lie in [0, 1]; colour images are converted to luma first.
 from __future__ import annotations
 
 import math
+import os
 import re
 import warnings
 from collections.abc import Sequence
@@ -35,11 +36,11 @@ from pathlib import Path
 from typing import Literal, NamedTuple
 
 import numpy as np
-import yaml
 from PIL import Image, UnidentifiedImageError
 
+from uavnav.config import read_text, safe_load_unique
 from uavnav.errors import MapError
-from uavnav.maps.grid import check_size
+from uavnav.maps.grid import check_size, describe_bytes
 
 #: File suffixes read as images (a folder of slices keeps only these).
 IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".bmp", ".gif", ".jpg", ".jpeg", ".tif", ".tiff")
@@ -49,9 +50,15 @@ ROS_OPTIONAL_KEYS = ("mode",)
 
 
 # -- reading pixels -----------------------------------------------------------------------------
+def _detail(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def _open(path: Path) -> Image.Image:
     """Open lazily (header only); every failure names the file."""
-    if not path.is_file():
+    if os.path.isdir(path):
+        raise MapError(f"image file {path} is a folder, not an image file")
+    if not os.path.isfile(path):
         raise MapError(f"image file {path} does not exist")
     if path.stat().st_size == 0:
         raise MapError(f"image file {path} is empty (0 bytes)")
@@ -59,11 +66,19 @@ def _open(path: Path) -> Image.Image:
         with warnings.catch_warnings():
             # A huge image is refused below by check_size, with a clearer message.
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            warnings.simplefilter("ignore", UserWarning)  # "Corrupt EXIF data": errors follow
             return Image.open(path)
     except Image.DecompressionBombError as exc:
         raise MapError(f"image file {path} is too large to read as a map: {exc}") from None
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise MapError(f"image file {path} is not a readable image: {exc}") from None
+    except UnidentifiedImageError:
+        with open(path, "rb") as handle:
+            head = handle.read(64)
+        raise MapError(
+            f"image file {path} is not a readable image ({', '.join(IMAGE_SUFFIXES)}): "
+            f"{describe_bytes(head)}"
+        ) from None
+    except Exception as exc:  # Pillow's plugins raise many types for a corrupt header
+        raise MapError(f"image file {path} is not a readable image: {_detail(exc)}") from None
 
 
 def image_frames(path: str | Path) -> tuple[int, int, int]:
@@ -71,7 +86,14 @@ def image_frames(path: str | Path) -> tuple[int, int, int]:
     path = Path(path)
     with _open(path) as im:
         width, height = im.size
-        pages = int(getattr(im, "n_frames", 1))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                pages = int(getattr(im, "n_frames", 1))
+        except Exception as exc:  # counting pages walks the file: a cut one fails here
+            raise MapError(
+                f"image file {path} is truncated or corrupt (counting its pages): {_detail(exc)}"
+            ) from None
     if width < 1 or height < 1:
         raise MapError(f"image file {path} is empty ({width}×{height} pixels)")
     return height, width, pages
@@ -101,20 +123,36 @@ def read_gray(path: str | Path, page: int = 0) -> np.ndarray:
     path = Path(path)
     with _open(path) as im:
         try:
-            im.seek(page)
-            im.load()
-        except (OSError, EOFError, ValueError) as exc:
-            raise MapError(f"image file {path} cannot be decoded (page {page}): {exc}") from None
-        gray = _frame_to_gray(im, path)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                warnings.simplefilter("ignore", UserWarning)
+                im.seek(page)
+                im.load()
+                gray = _frame_to_gray(im, path)
+        except MapError:
+            raise
+        except Exception as exc:  # Pillow raises OSError, EOFError, ValueError, SyntaxError...
+            raise MapError(
+                f"image file {path} cannot be decoded (page {page}; truncated or corrupt?): "
+                f"{_detail(exc)}"
+            ) from None
     if gray.size == 0:
         raise MapError(f"image file {path} is empty (no pixels)")
     return gray
 
 
+def _finite(value: float) -> bool:
+    """math.isfinite that calls an int too large for a float infinite instead of raising."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _fraction(value: float, name: str, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MapError(f"{where}: {name} must be a number in [0, 1], got {value!r}")
-    if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+    if not (_finite(value) and 0.0 <= value <= 1.0):
         raise MapError(f"{where}: {name} must be in [0, 1], got {value}")
     return float(value)
 
@@ -202,9 +240,13 @@ def slice_files(source: str | Path | Sequence[str | Path]) -> list[tuple[Path, i
     """The (file, page) of every altitude slice, ground first, from a list, folder or TIFF."""
     if isinstance(source, (str, Path)):
         path = Path(source)
-        if path.is_dir():
+        if os.path.isdir(path):
+            try:
+                entries = list(path.iterdir())
+            except OSError as exc:
+                raise MapError(f"slice folder {path} cannot be listed: {_detail(exc)}") from None
             files = sorted(
-                (p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES),
+                (p for p in entries if p.suffix.lower() in IMAGE_SUFFIXES and os.path.isfile(p)),
                 key=_natural_key,
             )
             if not files:
@@ -293,14 +335,13 @@ class MetricGrid(NamedTuple):
 def read_ros_yaml(path: str | Path) -> dict[str, object]:
     """The validated keys of a map_server YAML (every problem names the file and the key)."""
     path = Path(path)
-    if not path.is_file():
-        raise MapError(f"ROS map file {path} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MapError(f"ROS map file {path} is not valid YAML: {exc}") from None
+    where = f"ROS map file {path}"
+    data = safe_load_unique(read_text(path, where, MapError), where, MapError)
     if not isinstance(data, dict):
-        raise MapError(f"ROS map file {path} must hold a mapping of {list(ROS_REQUIRED_KEYS)}")
+        raise MapError(f"{where} must hold a mapping of {list(ROS_REQUIRED_KEYS)}")
+    keys = [k for k in data if not isinstance(k, str)]
+    if keys:
+        raise MapError(f"{where}: key {keys[0]!r} must be a string (quote it)")
     missing = [k for k in ROS_REQUIRED_KEYS if k not in data]
     if missing:
         raise MapError(f"ROS map file {path} lacks key(s) {missing}")
@@ -310,21 +351,18 @@ def read_ros_yaml(path: str | Path) -> dict[str, object]:
             f"ROS map file {path} has unknown key(s) {unknown}; allowed: "
             f"{list(ROS_REQUIRED_KEYS + ROS_OPTIONAL_KEYS)}"
         )
-    where = f"ROS map file {path}"
     if not isinstance(data["image"], str) or not data["image"]:
         raise MapError(f"{where}: image must be a file name, got {data['image']!r}")
     res = data["resolution"]
-    if (
-        isinstance(res, bool)
-        or not isinstance(res, (int, float))
-        or not (math.isfinite(res) and res > 0)
-    ):
+    if isinstance(res, bool) or not isinstance(res, (int, float)) or not (_finite(res) and res > 0):
         raise MapError(f"{where}: resolution must be a positive number (metres/pixel), got {res!r}")
     origin = data["origin"]
     if (
         not isinstance(origin, list)
         or len(origin) != 3
-        or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in origin)
+        or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and _finite(v) for v in origin
+        )
     ):
         raise MapError(f"{where}: origin must be [x, y, yaw] (3 numbers), got {origin!r}")
     if origin[2] != 0:
@@ -351,7 +389,9 @@ def load_ros_map(path: str | Path, cfg: RosMapConfig | None = None) -> MetricGri
     path = Path(path)
     meta = read_ros_yaml(path)
     image = path.parent / str(meta["image"])
-    if not image.is_file():
+    if os.path.isdir(image):
+        raise MapError(f"ROS map file {path}: image {image} (key 'image') is a folder")
+    if not os.path.isfile(image):
         raise MapError(f"ROS map file {path}: image {image} (key 'image') does not exist")
     height, width, _ = image_frames(image)
     check_size((width, height, cfg.altitudes), f"ROS map {path}")

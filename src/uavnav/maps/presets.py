@@ -122,6 +122,6 @@ def preset(name: str) -> GridMap:
     """Build a named preset map."""
     try:
         build = PRESETS[name]
-    except KeyError:
+    except (KeyError, TypeError):  # TypeError: a list or mapping from a YAML file
         raise MapError(f"unknown map preset {name!r}; available: {sorted(PRESETS)}") from None
     return build()

@@ -48,16 +48,25 @@ Each source names its input with one key and accepts its reader's options:
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from uavnav.config import from_dict
+from uavnav.config import from_dict, read_text, safe_load_unique
 from uavnav.errors import MapError, UavnavError
 from uavnav.maps.generate import RandomMapConfig, generate
-from uavnav.maps.grid import Cell, GridMap, check_size
+from uavnav.maps.grid import (
+    Cell,
+    GridMap,
+    check_size,
+    describe_bytes,
+    dtype_name,
+    read_npy_header,
+    real_array,
+)
 from uavnav.maps.images import (
     IMAGE_SUFFIXES,
     ROS_REQUIRED_KEYS,
@@ -93,47 +102,74 @@ def _option_names(cls: type | None) -> list[str]:
     return [f.name for f in dataclasses.fields(cls) if f.name not in ("start", "goal")]
 
 
+#: dtype kinds a ``.npy`` voxel array may have: bool, or signed/unsigned integers holding 0/1.
+NPY_KINDS = "biu"
+
+
 def load_npy(path: str | Path) -> np.ndarray:
-    """A ``.npy`` voxel array as bool (R, C, A); the size is checked from the header first."""
+    """A ``.npy`` voxel array as bool (R, C, A); shape, dtype and size are checked from the
+    header before any data is read."""
     path = Path(path)
-    if not path.is_file():
-        raise MapError(f"voxel file {path} does not exist")
+    where = f"voxel file {path}"
+    if os.path.isdir(path):
+        raise MapError(f"{where} is a folder, not a .npy file")
+    if not os.path.isfile(path):
+        raise MapError(f"{where} does not exist")
     try:
-        header = np.load(path, mmap_mode="r", allow_pickle=False)
-    except Exception as exc:  # numpy raises several types for a corrupt file
-        raise MapError(f"voxel file {path} is not a readable .npy array: {exc}") from None
-    if header.ndim != 3:
-        raise MapError(
-            f"voxel file {path} holds a {header.ndim}D array of shape {header.shape}; expected "
-            "3D (rows, cols, altitudes)"
-        )
-    check_size(header.shape, f"voxel file {path}")
-    arr = np.array(header)
-    del header
+        with open(path, "rb") as handle:
+            head = handle.read(64)
+            if not head:
+                raise MapError(f"{where} is empty (0 bytes); expected a .npy array")
+            if head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
+                raise MapError(
+                    f"{where} is a zip archive (a .npz map?), not a .npy array; rename it to .npz"
+                )
+            if not head.startswith(b"\x93NUMPY"):
+                raise MapError(f"{where} is not a .npy array: {describe_bytes(head)}")
+            handle.seek(0)
+            shape, dtype = read_npy_header(handle, where)
+            if len(shape) != 3:
+                raise MapError(
+                    f"{where} holds a {len(shape)}D array of shape {shape}; expected "
+                    "3D (rows, cols, altitudes)"
+                )
+            if dtype.kind not in NPY_KINDS or dtype.hasobject:
+                raise MapError(
+                    f"{where} has dtype {dtype_name(dtype)}; expected bool or 0/1 integers"
+                )
+            check_size(shape, where)
+            need = math.prod(shape) * dtype.itemsize
+            have = path.stat().st_size - handle.tell()
+            if have < need:
+                raise MapError(
+                    f"{where} is truncated: its header declares {need:,} bytes of data for shape "
+                    f"{shape}, but only {have:,} follow"
+                )
+            handle.seek(0)
+            arr = np.lib.format.read_array(handle, allow_pickle=False)
+    except MapError:
+        raise
+    except Exception as exc:  # OSError, or numpy's ValueError for a corrupt file
+        raise MapError(f"{where} cannot be read: {' '.join(str(exc).split())}") from None
     if arr.dtype == np.bool_:
         return arr
-    if not np.issubdtype(arr.dtype, np.integer):
-        raise MapError(f"voxel file {path} has dtype {arr.dtype}; expected bool or 0/1 integers")
     bad = (arr != 0) & (arr != 1)
     if bad.any():
         cell = tuple(int(v) for v in np.argwhere(bad)[0])
-        raise MapError(
-            f"voxel file {path} has value {arr[cell]} at cell {cell}; expected only 0 and 1"
-        )
+        raise MapError(f"{where} has value {arr[cell]} at cell {cell}; expected only 0 and 1")
     return arr.astype(bool)
 
 
 def _cell_or_none(value: Any, name: str, where: str) -> Cell | None:
     if value is None:
         return None
-    arr = np.asarray(value)
-    if (
-        arr.shape != (3,)
-        or not np.issubdtype(arr.dtype, np.number)
-        or np.issubdtype(arr.dtype, np.bool_)
-        or not np.all(arr == np.round(arr))
-    ):
-        raise MapError(f"{where}: {name} must be 3 integers [row, col, altitude], got {value!r}")
+    expected = "3 integers [row, col, altitude]"
+    try:
+        arr = real_array(value, name, expected)
+    except MapError as exc:
+        raise MapError(f"{where}: {exc}") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
+        raise MapError(f"{where}: {name} must be {expected}, got {value!r}")
     return (int(arr[0]), int(arr[1]), int(arr[2]))
 
 
@@ -174,12 +210,13 @@ def _override(grid: GridMap, where: str, **changes: Any) -> GridMap:
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MapError(f"map file {path} is not valid YAML: {exc}") from None
+    where = f"map file {path}"
+    data = safe_load_unique(read_text(path, where, MapError), where, MapError)
     if not isinstance(data, dict):
-        raise MapError(f"map file {path} must hold a mapping (a map spec or a ROS map)")
+        raise MapError(f"{where} must hold a mapping (a map spec or a ROS map)")
+    keys = [k for k in data if not isinstance(k, str)]
+    if keys:
+        raise MapError(f"{where}: key {keys[0]!r} must be a string (quote it)")
     return data
 
 
@@ -199,7 +236,7 @@ def load_spec(path: str | Path, start: Cell | None = None, goal: Cell | None = N
     data = _read_yaml(path)
     where = f"map spec {path}"
     source = data.get("source")
-    if source not in SOURCES:
+    if not isinstance(source, str) or source not in SOURCES:
         raise MapError(f"{where}: source must be one of {list(SOURCES)}, got {source!r}")
     input_key, cls = SOURCES[source]
     allowed = [*COMMON_KEYS, input_key, *_option_names(cls)]
@@ -222,7 +259,7 @@ def load_spec(path: str | Path, start: Cell | None = None, goal: Cell | None = N
         return path.parent / key_value
 
     if source == "preset":
-        if value not in PRESETS:
+        if not isinstance(value, str) or value not in PRESETS:
             raise MapError(f"{where}: preset must be one of {sorted(PRESETS)}, got {value!r}")
         grid = preset(value)
         return _override(grid, where, start=start, goal=goal, name=name, **common)
@@ -265,11 +302,11 @@ def load_map(spec: str | Path, start: Cell | None = None, goal: Cell | None = No
         return _override(preset(text), where, start=start, goal=goal)
     path = Path(text)
     suffix = path.suffix.lower()
-    if not path.exists():
+    if not os.path.exists(path):
         raise MapError(
             f"cannot read map {text!r}: no such file, and not a preset name {sorted(PRESETS)}"
         )
-    if path.is_dir():
+    if os.path.isdir(path):
         return _build(load_slices(path), f"slice folder {path}", path.name, start, goal)
     if suffix == ".npz":
         return _override(GridMap.load(path), where, start=start, goal=goal)
