@@ -138,3 +138,29 @@ def test_refuses_an_occupied_folder(run_dir: Path) -> None:
     result = CliRunner().invoke(app, ["compare", "paper", "--out", str(run_dir)])
     assert result.exit_code != 0
     assert "already holds files" in str(result.exception) + result.output
+
+
+def test_learning_vs_rule_agrees_with_the_seeds_own_rollouts(run_dir: Path) -> None:
+    """The compiled roll-out (delta probe at the learner's own δ) and the Python roll-out of
+    eval.json are two implementations of one greedy policy: same success and steps per seed."""
+    ev = json.loads((run_dir / "train" / "proposed" / "eval.json").read_text())
+    lvr = ev["learning_vs_rule"]
+    own = next(p for p in lvr["delta_probe"] if p["delta"] == lvr["tiebreak_delta"])
+    for seed, probed in zip(ev["seeds"], own["seeds"], strict=True):
+        assert probed["seed"] == seed["seed"]
+        assert (probed["success"], probed["steps"]) == (seed["success"], seed["steps"])
+    assert all(0.0 <= a <= 1.0 for a in lvr["rule_agreement"])
+    for variant in ("dqn", "dqn-er", "dqn-rs"):  # no tie-break: nothing to tell apart
+        assert "learning_vs_rule" not in json.loads(
+            (run_dir / "train" / variant / "eval.json").read_text()
+        )
+    refs = json.loads((run_dir / "references.json").read_text())
+    for key in ("rule", "rule_memory"):  # cells and lengths exactly when the rule arrives
+        rule = refs[key]
+        assert ("cells" in rule) == ("length" in rule) == rule["success"]
+        assert rule["outcome"] == ("goal" if rule["success"] else "timeout")
+        if rule["success"]:
+            assert rule["cells"][0] == [0, 2, 0] and rule["cells"][-1] == [4, 2, 0]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["references"]["rule"]["steps"] == refs["rule"]["steps"]
+    assert "Learned or rule?" in (run_dir / "report.md").read_text()
