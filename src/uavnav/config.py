@@ -81,9 +81,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if origin is tuple:
         if isinstance(value, str):
             try:
-                value = (
-                    yaml.safe_load(value) if value.strip().startswith("[") else value.split(",")
-                )
+                value = yaml.safe_load(value) if value.strip().startswith("[") else value.split(",")
             except yaml.YAMLError:
                 raise ConfigError(f"{where} must be a list like [1, 2], got {value!r}") from None
         if not isinstance(value, (list, tuple)):
