@@ -314,3 +314,11 @@ def test_unhashable_preset_name_is_a_map_error():
 
     with pytest.raises(MapError, match=r"unknown map preset \[1\]"):
         preset([1])  # type: ignore[arg-type]
+
+
+def test_max_tries_is_bounded() -> None:
+    from uavnav.maps.generate import MAX_TRIES, RandomMapConfig
+
+    RandomMapConfig(max_tries=MAX_TRIES)
+    with pytest.raises(ConfigError, match=r"max_tries must be an integer in 1\.\.10000"):
+        RandomMapConfig(max_tries=MAX_TRIES + 1)

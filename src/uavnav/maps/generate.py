@@ -37,6 +37,11 @@ from uavnav.maps.grid import Cell, GridMap, check_size
 _SIX = ndimage.generate_binary_structure(3, 1)
 
 
+#: Most random layouts one map may try: each costs a breadth-first search, so a larger bound
+#: only turns an unreachable configuration into a long wait.
+MAX_TRIES = 10_000
+
+
 @dataclass(frozen=True)
 class RandomMapConfig:
     """What a random map looks like; every field is validated on construction."""
@@ -118,8 +123,11 @@ class RandomMapConfig:
             raise ConfigError(
                 f"min_distance_fraction must be in [0, 1], got {self.min_distance_fraction}"
             )
-        if int(self.max_tries) != self.max_tries or self.max_tries < 1:
-            raise ConfigError(f"max_tries must be an integer ≥ 1, got {self.max_tries}")
+        if int(self.max_tries) != self.max_tries or not 1 <= self.max_tries <= MAX_TRIES:
+            raise ConfigError(
+                f"max_tries must be an integer in 1..{MAX_TRIES}, got {self.max_tries} (past a "
+                "few hundred layouts, lower the density or set carve=true)"
+            )
 
     @staticmethod
     def _check_range(
