@@ -2,7 +2,9 @@
 
 - ``paper`` (the whole project's default scenario), below;
 - ``city``: a 40×40×15 city block read from the bundled height map ``presets/city.png``;
-- ``random``: the seed-0 map of the default random generator (20×20×10, 20 % obstacles).
+- ``random``: the seed-0 map of the default random generator (20×20×10, 20 % obstacles);
+- ``detour``: a 12×13×4 cup facing the start (:mod:`uavnav.maps.detours`), where stepping to
+  the neighbour nearest the goal never arrives and A* takes 19 steps.
 
 ``paper`` is the default: a 10×10×10 cube with box obstacles between start (1, 1, 1) and goal
 (8, 8, 5), which lie 10.68 cells apart in a straight line, so trajectory lengths read like the
@@ -21,6 +23,7 @@ import numpy as np
 from PIL import Image
 
 from uavnav.errors import MapError
+from uavnav.maps.detours import detour
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import GridMap
 from uavnav.maps.images import HeightmapConfig, load_heightmap
@@ -115,7 +118,12 @@ def random_preset() -> GridMap:
     return generate(RandomMapConfig(shape=(20, 20, 10), density=0.2), seed=0).replace(name="random")
 
 
-PRESETS: dict[str, Callable[[], GridMap]] = {"paper": paper, "city": city, "random": random_preset}
+PRESETS: dict[str, Callable[[], GridMap]] = {
+    "paper": paper,
+    "city": city,
+    "random": random_preset,
+    "detour": detour,
+}
 
 
 def preset(name: str) -> GridMap:
