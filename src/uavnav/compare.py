@@ -42,7 +42,8 @@ class CompareConfig:
     variants: tuple[str, ...] = PAPER_VARIANTS
     """Learners to compare (the paper's four by default)."""
     ablations: bool = False
-    """Also run the proposed learner without PER, without L2 and without the tie-break."""
+    """Also run the ablations (config.ABLATIONS): proposed without PER, L2 or the tie-break, and
+    proposed-plus without each of the switches it adds."""
     episodes: int = 1500
     """Training episodes per seed (the paper's proposed learner is judged at 1500)."""
     seeds: tuple[int, ...] = (0, 1, 2)

@@ -73,6 +73,26 @@ class LearnerConfig:
     """PER initial importance exponent β, annealed linearly to 1 over the run (Schaul et al.)."""
     per_eps: float = 1e-3
     """PER ε added to |δ| so no transition has zero probability (assumed)."""
+    exploring_starts: bool = False
+    """Training episodes start at a random free cell (never the goal) with probability
+    exploring_start_prob, so a learner meets the far side of a detour without first having to
+    find its way there; greedy evaluation always starts at the map's start (assumed)."""
+    exploring_start_prob: float = 0.5
+    """Probability that a training episode starts at a random free cell (assumed)."""
+    count_bonus: bool = False
+    """Intrinsic reward β/√N(s′) added to the learning reward, N = this seed's visits to the
+    next cell over the whole run (count-based exploration, Strehl & Littman 2008) (assumed)."""
+    count_bonus_scale: float = 1.0
+    """β of the count bonus (assumed)."""
+    fourier_features: bool = False
+    """Feed the network sines and cosines of the observation at fourier_octaves frequencies
+    (see :func:`uavnav.learn.networks.fourier_features`), so it can resolve values that jump
+    across a wall (assumed; meant for "coords" observations)."""
+    fourier_octaves: int = 4
+    """Frequencies 2^k·π, k < fourier_octaves, of the Fourier features (assumed)."""
+    double_q: bool = False
+    """Double-DQN targets: the online network picks the next action (argmax or tie-break), the
+    target network values it (van Hasselt et al. 2016)."""
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ConfigError:
@@ -89,6 +109,8 @@ class LearnerConfig:
         for name in ("batch_size", "buffer_size", "train_every", "target_update"):
             if getattr(self, name) < 1:
                 raise bad(name, "≥ 1")
+        if self.fourier_octaves < 1:
+            raise bad("fourier_octaves", "≥ 1")
         if self.learning_starts < 0:
             raise bad("learning_starts", "≥ 0")
         if not self.hidden or any(h < 1 for h in self.hidden):
@@ -100,7 +122,14 @@ class LearnerConfig:
                 raise bad(name, "in [0, 1]")
         if not 0.0 < self.tau <= 1.0:
             raise bad("tau", "in (0, 1]")
-        for name in ("l2", "shaping_scale", "goal_bonus", "max_grad_norm", "epsilon_decay"):
+        for name in (
+            "l2",
+            "shaping_scale",
+            "goal_bonus",
+            "max_grad_norm",
+            "epsilon_decay",
+            "count_bonus_scale",
+        ):
             if getattr(self, name) < 0:
                 raise bad(name, "≥ 0")
         if self.per_eps <= 0:
@@ -112,10 +141,22 @@ class LearnerConfig:
                 "learner.epsilon_end ≤ learner.epsilon_start must both lie in [0, 1], got "
                 f"{self.epsilon_end} and {self.epsilon_start}"
             )
+        if not 0.0 <= self.exploring_start_prob <= 1.0:
+            raise bad("exploring_start_prob", "in [0, 1]")
+        if self.goal_emphasis and self.replay != "prioritized":
+            raise ConfigError(
+                "learner.goal_emphasis raises PER priorities, so it needs "
+                f"learner.replay = prioritized, got learner.replay = {self.replay!r}"
+            )
         if self.buffer_size % group_size(self.buffer_size):
             raise bad("buffer_size", f"a multiple of {group_size(self.buffer_size)}, e.g. 16384")
         if self.replay != "none" and self.batch_size > self.buffer_size:
             raise bad("batch_size", f"≤ buffer_size ({self.buffer_size})")
+
+    @property
+    def input_octaves(self) -> int:
+        """Octaves of Fourier features the network sees (0: the observation as it is)."""
+        return self.fourier_octaves if self.fourier_features else 0
 
     @property
     def effective_batch(self) -> int:
@@ -133,8 +174,33 @@ VARIANTS: dict[str, dict[str, object]] = {
     "proposed-no-l2": {"replay": "prioritized", "tiebreak": True, "goal_emphasis": True},
     "proposed-no-tiebreak": {"replay": "prioritized", "l2": 1e-4, "goal_emphasis": True},
 }
+
+#: proposed-plus: the proposed learner plus what it took to find and learn detours (chosen by
+#: measurement on detour maps, see docs/proposed-plus.md); δ ≤ 1 so the Q-values, not the
+#: distance rule, decide. Its own values beyond the switches are ours (assumed).
+PROPOSED_PLUS: dict[str, object] = {
+    **VARIANTS["proposed"],
+    "tiebreak_delta": 1.0,
+    "learning_rate": 3e-4,
+    "exploring_starts": True,
+    "exploring_start_prob": 0.5,
+    "fourier_features": True,
+    "fourier_octaves": 4,
+    "double_q": True,
+}
+#: The switches proposed-plus adds to proposed; each has a ``proposed-plus-no-<switch>`` preset.
+PLUS_SWITCHES = ("exploring_starts", "fourier_features", "double_q")
+VARIANTS["proposed-plus"] = PROPOSED_PLUS
+for _switch in PLUS_SWITCHES:
+    VARIANTS[f"proposed-plus-no-{_switch.replace('_', '-')}"] = {**PROPOSED_PLUS, _switch: False}
+
 PAPER_VARIANTS = ("dqn", "dqn-er", "dqn-rs", "proposed")
-ABLATIONS = ("proposed-no-per", "proposed-no-l2", "proposed-no-tiebreak")
+ABLATIONS = (
+    "proposed-no-per",
+    "proposed-no-l2",
+    "proposed-no-tiebreak",
+    *(f"proposed-plus-no-{s.replace('_', '-')}" for s in PLUS_SWITCHES),
+)
 
 
 def variant_learner(variant: str, base: LearnerConfig | None = None) -> LearnerConfig:

@@ -2,7 +2,8 @@
 
 - target: r + γ·(1 − done)·Q_target(s′, a*) with a* = argmax Q_target(s′, ·), or the tie-break
   action of Q_target(s′, ·) when the tie-break is on (the TD error, and hence the PER priority,
-  then uses the same rule);
+  then uses the same rule); with double-DQN targets a* is chosen on the online network's
+  Q(s′, ·) instead;
 - loss: mean of w_i·δ_i² (w = importance weights, ones without PER) + λ·Σ‖W‖²;
 - acting: ε-greedy around the greedy action (argmax or tie-break of the online network).
 """
@@ -95,19 +96,23 @@ def td_targets(
     bank: MapBank,
     cfg: LearnerConfig,
     next_geometry: tuple[jax.Array, jax.Array] | None = None,
+    online_params: QParams | None = None,
 ) -> jax.Array:
     """Bellman targets (B,) with the next action chosen by argmax or by the tie-break.
 
+    Observations are what the network sees (Fourier features already applied, when on).
     ``next_geometry`` (validity (B, 6), goal distance (B, 6)) of the next states, when stored
-    with the transitions, saves looking them up in the map bank.
+    with the transitions, saves looking them up in the map bank. With ``cfg.double_q`` the next
+    action is chosen on ``online_params``' Q-values and valued on the target network's.
     """
     q_next = apply_mlp(target_params, next_obs)  # (B, 6)
+    q_choose = apply_mlp(online_params, next_obs) if cfg.double_q else q_next
     if next_geometry is None:
         act = jax.vmap(lambda q, m, p: greedy_action(q, bank, m, p, cfg))(
-            q_next, map_index, next_position
+            q_choose, map_index, next_position
         )
     else:
-        act = jax.vmap(lambda q, v, d: greedy_from_geometry(q, v, d, cfg))(q_next, *next_geometry)
+        act = jax.vmap(lambda q, v, d: greedy_from_geometry(q, v, d, cfg))(q_choose, *next_geometry)
     v_next = jnp.take_along_axis(q_next, act[:, None], axis=1)[:, 0]
     return reward + cfg.gamma * (1.0 - done.astype(jnp.float32)) * v_next
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.dqn import MapBank, greedy_action
-from uavnav.learn.networks import QParams, apply_mlp
+from uavnav.learn.networks import QParams, q_values
 from uavnav.learn.train import map_bank
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
@@ -46,7 +46,8 @@ def _greedy_actions(
     zero = jnp.int32(0)
 
     def act(cell: jax.Array) -> jax.Array:
-        q = apply_mlp(params, observe(envp, cell, config.observation))
+        obs = observe(envp, cell, config.observation)
+        q = q_values(params, obs, config.learner.input_octaves)
         return greedy_action(q, bank, zero, cell, config.learner)
 
     return jax.vmap(act)(cells)

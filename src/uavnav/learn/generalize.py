@@ -87,7 +87,7 @@ from uavnav.io import write_json
 from uavnav.learn.checkpoint import load_state
 from uavnav.learn.config import VARIANTS, LearnerConfig, TrainConfig, variant_learner
 from uavnav.learn.dqn import MapBank, neighbours
-from uavnav.learn.networks import QParams, apply_mlp
+from uavnav.learn.networks import QParams, q_values
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance, tiebreak_with_visits
 from uavnav.learn.train import TrainState, make_train, map_bank, seed_keys
 from uavnav.maps.generate import RandomMapConfig, generate, generate_many
@@ -628,7 +628,8 @@ def _compiled_rollouts(
             if learner is None:
                 q = jnp.zeros(6, jnp.float32)
             else:
-                q = apply_mlp(p, observe(envp, c.state.position, observation))
+                obs = observe(envp, c.state.position, observation)
+                q = q_values(p, obs, learner.input_octaves)
             action = choose(q, valid, distance, visits, delta)
             agrees = action == rule_action(valid, distance, visits)
             res = core.step(envp, c.state, action, mdp)

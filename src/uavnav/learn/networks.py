@@ -43,6 +43,30 @@ def apply_mlp(params: QParams, x: jax.Array) -> jax.Array:
     return x @ last.w + last.b
 
 
+def fourier_features(x: jax.Array, octaves: int) -> jax.Array:
+    """[x, sin(2^k·π·x), cos(2^k·π·x)] for k < ``octaves`` (x unchanged when 0).
+
+    A small ReLU MLP on three coordinates draws smooth functions; a value function has sharp
+    edges along walls (a cell on either side of a cup's wall is 1 move or 20 moves from the
+    goal). Sines of rising frequency let it draw them (Tancik et al. 2020).
+    """
+    if octaves == 0:
+        return x
+    scales = jnp.pi * 2.0 ** jnp.arange(octaves, dtype=jnp.float32)
+    z = (x[..., :, None] * scales).reshape(*x.shape[:-1], -1)
+    return jnp.concatenate([x, jnp.sin(z), jnp.cos(z)], axis=-1)
+
+
+def encoded_size(inputs: int, octaves: int) -> int:
+    """Width of :func:`fourier_features` of ``inputs`` values."""
+    return inputs * (1 + 2 * octaves)
+
+
+def q_values(params: QParams, x: jax.Array, octaves: int = 0) -> jax.Array:
+    """Q-values of observations (..., inputs), through Fourier features when ``octaves`` > 0."""
+    return apply_mlp(params, fourier_features(x, octaves))
+
+
 def weight_l2(params: QParams) -> jax.Array:
     """Σ‖W‖² over the weight matrices only (biases are not penalised, as is customary)."""
     return sum(jnp.sum(layer.w**2) for layer in params)

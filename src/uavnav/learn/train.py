@@ -37,7 +37,14 @@ from uavnav.learn.dqn import (
     td_targets,
 )
 from uavnav.learn.memory import check_training_memory
-from uavnav.learn.networks import QParams, apply_mlp, init_mlp
+from uavnav.learn.networks import (
+    QParams,
+    apply_mlp,
+    encoded_size,
+    fourier_features,
+    init_mlp,
+    q_values,
+)
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
 from uavnav.mdp.observations import observe, pad_occupancy, patch_features
@@ -74,6 +81,8 @@ class TrainState(NamedTuple):
     target_params: QParams
     opt_state: optax.OptState
     replay: rb.ReplayState | None
+    visits: jax.Array | None
+    """int32 (M, R, C, A) visits of every cell over the run (count bonus only, else None)."""
     env: core.EnvState
     map_index: jax.Array
     key: jax.Array
@@ -122,6 +131,8 @@ class Acted(NamedTuple):
     item: rb.Transition
     replay: rb.ReplayState | None
     """The buffer with this step's transition inserted."""
+    visits: jax.Array | None
+    """The visit counts with this step's next cell counted (count bonus only)."""
     do_update: jax.Array
 
 
@@ -176,6 +187,20 @@ def make_optimizer(cfg: LearnerConfig) -> optax.GradientTransformation:
     )
 
 
+def free_starts(bank: MapBank) -> tuple[jax.Array, jax.Array]:
+    """Where exploring starts may begin on each map: free cells other than the goal, (M, K, 3)
+    padded with each map's first such cell, and how many there are, (M,)."""
+    occupancy, goal = np.asarray(bank.occupancy), np.asarray(bank.goal)
+    per_map = []
+    for occ, g in zip(occupancy, goal, strict=True):
+        free = ~occ
+        free[tuple(g)] = False
+        per_map.append(np.argwhere(free).astype(np.int32))
+    width = max(len(c) for c in per_map)
+    cells = np.stack([np.concatenate([c, np.repeat(c[:1], width - len(c), 0)]) for c in per_map])
+    return jnp.asarray(cells), jnp.asarray([len(c) for c in per_map], dtype=jnp.int32)
+
+
 def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     """Build the jitted ``init``/``run_until`` for a config and a bank of maps.
 
@@ -185,7 +210,10 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     lcfg, mcfg, ocfg = config.learner, config.mdp, config.observation
     n_maps = bank.occupancy.shape[0]
     grid_shape = tuple(int(s) for s in bank.occupancy.shape[1:])
-    obs_size = ocfg.size(grid_shape)  # type: ignore[arg-type]
+    octaves = lcfg.input_octaves
+    # What the network sees: the observation, through Fourier features when they are on. They
+    # are computed once per step and stored in the buffer, so updates never recompute them.
+    obs_size = encoded_size(ocfg.size(grid_shape), octaves)  # type: ignore[arg-type]
     check_training_memory(
         config,
         obs_size,
@@ -195,18 +223,24 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     episodes = config.episodes
     optimizer = make_optimizer(lcfg)
     batch_size = lcfg.effective_batch
+    # Uniforms of a step, by position: exploration, random action, next map, then (exploring
+    # starts only) start-or-not and which free cell, then the replay draws.
+    n_draws = 5 if lcfg.exploring_starts else 3
+    if lcfg.exploring_starts:
+        start_cells, start_counts = free_starts(bank)
 
     if ocfg.kind == "patch":
         padded = pad_occupancy(bank.occupancy, ocfg.patch_radius)
 
         def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
             goal = bank.goal[m]
-            return patch_features(padded, m, position, goal, grid_shape, ocfg.patch_radius)
+            obs = patch_features(padded, m, position, goal, grid_shape, ocfg.patch_radius)
+            return fourier_features(obs, octaves)
 
     else:
 
         def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
-            return observe(_env_params(bank, m), position, ocfg)
+            return fourier_features(observe(_env_params(bank, m), position, ocfg), octaves)
 
     def init_one(key: jax.Array) -> TrainState:
         k_net, k_map, k_run = jax.random.split(key, 3)
@@ -227,12 +261,14 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             next_distance=jnp.zeros((6,), jnp.float32),
         )
         replay = None if lcfg.replay == "none" else rb.init(example, lcfg.buffer_size)
+        visits = jnp.zeros((n_maps, *grid_shape), jnp.int32) if lcfg.count_bonus else None
         nan = jnp.full((episodes,), jnp.nan, jnp.float32)
         return TrainState(
             params=params,
             target_params=params,
             opt_state=optimizer.init(params),
             replay=replay,
+            visits=visits,
             env=env,
             map_index=m,
             key=k_run,
@@ -250,7 +286,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     def act(ts: TrainState, active: jax.Array) -> Acted:
         # One random draw per step: exploration, random action, next map, replay sampling.
         key, k_step = jax.random.split(ts.key)
-        u = jax.random.uniform(k_step, (3 + batch_size,))
+        u = jax.random.uniform(k_step, (n_draws + batch_size,))
         m = ts.map_index
         envp = _env_params(bank, m)
         position = ts.env.position
@@ -275,6 +311,12 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
                 res.terminated, 0.0, shaping_potential(next_position, goal, lcfg.shaping_scale)
             )
             learn_reward = learn_reward + lcfg.gamma * phi_next - phi
+        visits = ts.visits
+        if lcfg.count_bonus:
+            cell = (m, next_position[0], next_position[1], next_position[2])
+            visits = visits.at[cell].add(active.astype(jnp.int32))
+            count = jnp.maximum(visits[cell], 1).astype(jnp.float32)
+            learn_reward = learn_reward + lcfg.count_bonus_scale / jnp.sqrt(count)
         next_valid, next_distance = neighbour_geometry(bank, m, next_position)
         item = rb.Transition(
             obs=obs,
@@ -294,7 +336,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             active & (steps_done >= lcfg.learning_starts) & (steps_done % lcfg.train_every == 0)
         )
         replay = ts.replay if lcfg.replay == "none" else rb.insert(ts.replay, item, active)
-        return Acted(key, u, q, eps, res, item, replay, do_update)
+        return Acted(key, u, q, eps, res, item, replay, visits, do_update)
 
     def learn(ts: TrainState, acted: Acted, masked: bool) -> Learned:
         """One update; with ``masked``, a no-op (old values kept) where ``do_update`` is off."""
@@ -305,12 +347,12 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             index = None
         else:
             if lcfg.replay == "uniform":
-                batch = rb.sample_uniform_from(replay, acted.u[3:])
+                batch = rb.sample_uniform_from(replay, acted.u[n_draws:])
             else:
                 beta = lcfg.per_beta + (1.0 - lcfg.per_beta) * jnp.minimum(
                     ts.episode.astype(jnp.float32) / episodes, 1.0
                 )
-                batch = rb.sample_prioritized_from(replay, acted.u[3:], beta)
+                batch = rb.sample_prioritized_from(replay, acted.u[n_draws:], beta)
             data, weight, index = batch.data, batch.weight, batch.index
         targets = td_targets(
             ts.target_params,
@@ -322,6 +364,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             bank,
             lcfg,
             (data.next_valid, data.next_distance),
+            ts.params,
         )
         (_, info), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             ts.params, ts.target_params, data.obs, data.action, targets, weight, lcfg
@@ -412,12 +455,21 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         m = ts.map_index
         u = acted.u
         next_map = jnp.minimum((u[2] * n_maps).astype(jnp.int32), n_maps - 1) if n_maps > 1 else m
-        env = _where(done, core.reset(_env_params(bank, next_map)), res.state)
+        fresh = core.reset(_env_params(bank, next_map))
+        if lcfg.exploring_starts:  # a random free cell instead of the map's start
+            pick = jnp.minimum(
+                (u[4] * start_counts[next_map]).astype(jnp.int32), start_counts[next_map] - 1
+            )
+            anywhere = start_cells[next_map, pick]
+            use = u[3] < lcfg.exploring_start_prob
+            fresh = fresh._replace(position=jnp.where(use, anywhere, fresh.position))
+        env = _where(done, fresh, res.state)
         return TrainState(
             params=learned.params,
             target_params=learned.target_params,
             opt_state=learned.opt_state,
             replay=learned.replay,
+            visits=acted.visits,
             env=_where(active, env, ts.env),
             map_index=jnp.where(active & done, next_map, m),
             key=jnp.where(active, acted.key, ts.key),
@@ -454,7 +506,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         return jax.lax.while_loop(cond, body, (jnp.int32(0), state))[1]
 
     def greedy_q(state: TrainState, obs: jax.Array) -> jax.Array:
-        return jax.vmap(lambda p: apply_mlp(p, obs))(state.params)
+        return jax.vmap(lambda p: q_values(p, obs, lcfg.input_octaves))(state.params)
 
     return Trainer(
         config=config,

@@ -1,0 +1,108 @@
+"""proposed-plus: its switches stay off in the paper's presets, bad combinations are refused,
+exploring starts begin on free cells only, and (slow) it learns the detour preset."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from uavnav.errors import ConfigError
+from uavnav.learn.config import (
+    ABLATIONS,
+    PAPER_VARIANTS,
+    PLUS_SWITCHES,
+    VARIANTS,
+    LearnerConfig,
+    train_config,
+)
+from uavnav.learn.experiment import train_run
+from uavnav.learn.train import free_starts, make_train, map_bank, seed_keys
+from uavnav.maps.presets import preset
+from uavnav.plan.astar import astar
+
+from .tiny import TINY_OVERRIDES, pillar_grid
+
+
+@pytest.mark.parametrize("variant", PAPER_VARIANTS)
+def test_new_switches_are_off_in_the_paper_presets(variant: str) -> None:
+    learner = train_config(variant).learner
+    for switch in PLUS_SWITCHES:
+        assert getattr(learner, switch) is False, (variant, switch)
+    assert all(getattr(LearnerConfig(), s) is False for s in PLUS_SWITCHES)
+
+
+def test_proposed_plus_is_proposed_plus_its_switches_with_a_small_delta() -> None:
+    plus = train_config("proposed-plus").learner
+    for key, value in VARIANTS["proposed"].items():
+        assert getattr(plus, key) == value, key
+    assert all(getattr(plus, s) for s in PLUS_SWITCHES)
+    assert plus.tiebreak_delta <= 1.0  # one step's cost: Q-values decide, not the rule
+    for switch in PLUS_SWITCHES:
+        name = f"proposed-plus-no-{switch.replace('_', '-')}"
+        assert name in ABLATIONS
+        ablated = train_config(name).learner
+        assert getattr(ablated, switch) is False
+        others = {k: v for k, v in vars(plus).items() if k != switch}
+        assert others == {k: v for k, v in vars(ablated).items() if k != switch}
+
+
+@pytest.mark.parametrize(
+    ("fields", "names"),
+    [
+        ({"goal_emphasis": True, "replay": "uniform"}, ("goal_emphasis", "replay")),
+        ({"goal_emphasis": True, "replay": "none"}, ("goal_emphasis", "replay")),
+        ({"exploring_start_prob": 1.5}, ("exploring_start_prob",)),
+        ({"count_bonus_scale": -1.0}, ("count_bonus_scale",)),
+    ],
+)
+def test_bad_switch_combinations_raise_by_name(fields: dict, names: tuple[str, ...]) -> None:
+    with pytest.raises(ConfigError) as err:
+        LearnerConfig(**fields)
+    for name in names:
+        assert f"learner.{name}" in str(err.value)
+
+
+def test_free_starts_exclude_obstacles_and_goal() -> None:
+    grid = pillar_grid()
+    cells, counts = free_starts(map_bank(grid))
+    assert int(counts[0]) == grid.n_free - 1
+    listed = {tuple(int(v) for v in c) for c in np.asarray(cells[0])}
+    assert grid.goal not in listed
+    assert not any(grid.occupancy[c] for c in listed)
+
+
+def test_exploring_starts_begin_on_free_cells_and_evaluation_at_the_start() -> None:
+    grid = pillar_grid()
+    cfg = train_config(
+        "proposed-plus",
+        overrides=[*TINY_OVERRIDES, "learner.exploring_start_prob=0.7"],
+        episodes=40,
+        seeds=[0, 1],
+    )
+    trainer = make_train(cfg, map_bank(grid))
+    state = trainer.init(seed_keys(cfg.seeds))
+    starts: list[tuple[int, int, int]] = []
+    for _ in range(300):
+        state = jax.block_until_ready(trainer.advance(state, jnp.int32(1)))
+        fresh = np.asarray(state.env.time) == 0
+        starts += [tuple(int(v) for v in p) for p in np.asarray(state.env.position)[fresh]]
+    assert len(starts) > 20
+    assert not any(grid.occupancy[c] for c in starts)
+    assert grid.goal not in starts
+    assert grid.start in starts and len(set(starts)) > 5  # the map's start and elsewhere
+    out = train_run(grid, cfg, None, progress=False)
+    for seed in out.evaluation["seeds"]:
+        assert tuple(seed["path"][0]) == grid.start
+
+
+@pytest.mark.slow
+def test_proposed_plus_learns_the_detour_preset() -> None:
+    """Three seeds, the full 2000 episodes: most reach the goal within 1.1× A*."""
+    grid = preset("detour")
+    cfg = train_config("proposed-plus", episodes=2000, seeds=[0, 1, 2])
+    out = train_run(grid, cfg, None, progress=False)
+    optimum = astar(grid).steps
+    good = [s["success"] and s["steps"] <= 1.1 * optimum for s in out.evaluation["seeds"]]
+    assert sum(good) >= 2, out.evaluation["seeds"]
