@@ -20,7 +20,7 @@ from uavnav.flight.mission import FlightConfig
 from uavnav.io import write_json
 from uavnav.learn.config import (
     ABLATIONS,
-    PAPER_VARIANTS,
+    COMPARED_VARIANTS,
     VARIANTS,
     LearnerConfig,
     TrainConfig,
@@ -39,8 +39,9 @@ MIN_EPISODES = 10
 class CompareConfig:
     """What ``uavnav compare`` runs. Defaults are sized so the README demo takes minutes."""
 
-    variants: tuple[str, ...] = PAPER_VARIANTS
-    """Learners to compare (the paper's four by default)."""
+    variants: tuple[str, ...] = COMPARED_VARIANTS
+    """Learners to compare: the paper's four and proposed-plus (the four alone:
+    --variants dqn,dqn-er,dqn-rs,proposed)."""
     ablations: bool = False
     """Also run the ablations (config.ABLATIONS): proposed without PER, L2 or the tie-break, and
     proposed-plus without each of the switches it adds."""

@@ -14,7 +14,7 @@ from PIL import Image
 from uavnav.cli import app
 from uavnav.maps.grid import GridMap
 
-VARIANTS = ("dqn", "dqn-er", "dqn-rs", "proposed")
+VARIANTS = ("dqn", "dqn-er", "dqn-rs", "proposed", "proposed-plus")
 
 
 @pytest.fixture(scope="module")

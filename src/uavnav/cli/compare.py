@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from uavnav.learn.config import COMPARED_VARIANTS
 from uavnav.maps import load_map
 
 
@@ -22,7 +23,7 @@ def compare(
     variants: str | None = typer.Option(
         None,
         "--variants",
-        help="Comma-separated learners to compare [default: dqn,dqn-er,dqn-rs,proposed].",
+        help=f"Comma-separated learners to compare (default: {','.join(COMPARED_VARIANTS)}).",
     ),
     config: str | None = typer.Option(None, "--config", "-c", help="YAML file of config values."),
     set_: list[str] = typer.Option(

@@ -195,6 +195,8 @@ for _switch in PLUS_SWITCHES:
     VARIANTS[f"proposed-plus-no-{_switch.replace('_', '-')}"] = {**PROPOSED_PLUS, _switch: False}
 
 PAPER_VARIANTS = ("dqn", "dqn-er", "dqn-rs", "proposed")
+#: What ``uavnav compare`` runs by default: the paper's four and proposed-plus beside them.
+COMPARED_VARIANTS = (*PAPER_VARIANTS, "proposed-plus")
 ABLATIONS = (
     "proposed-no-per",
     "proposed-no-l2",
