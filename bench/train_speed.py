@@ -14,7 +14,9 @@ learning from step 256, a hard target copy every 250 updates, on the CPU.
   ``uavnav train`` drives a run (every seed at its own pace), counting the environment steps
   the seeds took (aggregate over seeds).
 
-Env steps per second is the figure of merit; the ratio is uavnav / SB3. By default both sides
+Env steps per second is the figure of merit; the ratio is uavnav / SB3, and ``× proposed`` is
+each uavnav row against uavnav ``proposed`` at the same seed count (``proposed-plus``'s step
+cost, whose budget is 1.5× proposed's, is the inverse of its ``× proposed``). By default both sides
 run on one CPU thread (``torch.set_num_threads(1)``; XLA without its Eigen thread pool): with
 these small networks extra threads buy little, and on a shared machine torch's two threads were
 measured 15× slower than one. ``--threads`` leaves both libraries at their defaults. Timings are
@@ -161,7 +163,13 @@ def main() -> None:
     )
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 16], help="uavnav seed counts")
     parser.add_argument(
-        "--variants", nargs="+", default=["proposed", "dqn-er"], help="uavnav learners"
+        "--variants",
+        nargs="+",
+        default=["proposed", "proposed-plus", "dqn-er"],
+        help="uavnav learners",
+    )
+    parser.add_argument(
+        "--skip-sb3", action="store_true", help="time uavnav only (no torch or SB3 needed)"
     )
     parser.add_argument(
         "--repeats",
@@ -173,7 +181,7 @@ def main() -> None:
         "--threads", action="store_true", help="leave torch and XLA at their default threads"
     )
     args = parser.parse_args()
-    if not args.threads:
+    if not args.threads and not args.skip_sb3:
         import torch
 
         torch.set_num_threads(1)
@@ -183,22 +191,25 @@ def main() -> None:
         f"({os.cpu_count()} cores visible, jax {jax.__version__} on {jax.devices()[0].platform}, "
         f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r})"
     )
-    sb3 = time_sb3(args.sb3_steps, args.repeats)
-    rows = [sb3]
+    sb3 = None if args.skip_sb3 else time_sb3(args.sb3_steps, args.repeats)
+    rows = [] if sb3 is None else [sb3]
     for variant in args.variants:
         for n in args.seeds:
             rows.append(time_uavnav(variant, n, args.iterations, args.repeats))
+    proposed = {r.seeds: r for r in rows if r.label == "uavnav proposed"}
 
     print(
         f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
-        f"{'compile s':>9} {'lockstep':>8} {'× sb3':>7}"
+        f"{'compile s':>9} {'lockstep':>8} {'× sb3':>7} {'× proposed':>10}"
     )
     for row in rows:
         compile_s = f"{row.compile_seconds:9.1f}" if row.compile_seconds is not None else " " * 9
-        ratio = row.steps_per_second / sb3.steps_per_second
+        ratio = f"{row.steps_per_second / sb3.steps_per_second:7.2f}" if sb3 else " " * 7
+        base = proposed.get(row.seeds) if row.label.startswith("uavnav") else None
+        vs = f"{row.steps_per_second / base.steps_per_second:10.2f}" if base else " " * 10
         print(
             f"{row.label:<28} {row.seeds:>5} {row.env_steps:>10} {row.seconds:>8.2f} "
-            f"{row.steps_per_second:>9.0f} {compile_s} {row.lockstep:>8.2f} {ratio:>7.2f}"
+            f"{row.steps_per_second:>9.0f} {compile_s} {row.lockstep:>8.2f} {ratio} {vs}"
         )
     print(
         "× sb3 = uavnav env steps/s (aggregate over its seeds) / SB3's one-seed rate; SB3 runs "
