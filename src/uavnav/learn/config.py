@@ -31,9 +31,11 @@ class LearnerConfig:
     """λ of the explicit penalty λ·Σ‖W‖² on the weights (biases excluded) in the loss."""
     tiebreak: bool = False
     """The paper's tie-break for greedy actions, TD targets and hence PER priorities."""
-    tiebreak_delta: float = 20.0
-    """δ: actions with Q ≥ max Q − δ count as near-optimal (assumed: a fifth of the ±100
-    terminal rewards; on the paper preset δ = 1 and 5 left the agent looping, 20 converged)."""
+    tiebreak_delta: float = 1.0
+    """δ: actions with Q ≥ max Q − δ count as near-optimal. The paper's δ is "a small positive
+    threshold" that only separates near-identical Q-values; 1 is one step's cost |step_reward|
+    (assumed). At δ = 20 the distance rule made ~99 % of the moves (docs/sweep-proposed-delta1.md
+    measures the paper preset at δ = 1)."""
     goal_emphasis: bool = False
     """High-reward emphasis: goal-reaching transitions get a priority bonus (PER only)."""
     goal_bonus: float = 10.0

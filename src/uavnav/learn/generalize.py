@@ -195,6 +195,9 @@ GENERALIST_LEARNER: dict[str, Any] = {
     "learning_rate": 2e-4,
     "epsilon_decay": 0.0005,
     "learning_starts": 1000,
+    # The generalist's held-out numbers (README) were measured at δ = 20, where the rule decides
+    # nearly every move; the one-map default is 1. Kept here until the generalist is revisited.
+    "tiebreak_delta": 20.0,
 }
 
 
