@@ -256,22 +256,34 @@ def safe_load_unique(text: str, where: str, error: type[UavnavError] = ConfigErr
         raise error(f"{where} is not valid YAML: {yaml_problem(exc)}") from None
 
 
-def read_text(path: str | Path, where: str, error: type[UavnavError] = ConfigError) -> str:
-    """The UTF-8 text of a file; a missing file, a folder or other bytes raise ``error``."""
+def read_text(
+    path: str | Path,
+    where: str,
+    error: type[UavnavError] = ConfigError,
+    *,
+    max_bytes: int | None = None,
+    expected: str = "",
+) -> str:
+    """The UTF-8 text of a file; a missing file, a folder, a file over ``max_bytes`` or other
+    bytes raise ``error`` (``expected`` names what the file should hold)."""
     path = Path(path)
     if os.path.isdir(path):
         raise error(f"{where} is a folder, not a file")
     if not os.path.isfile(path):
         raise error(f"{where} does not exist")
     try:
+        size = path.stat().st_size
+        if max_bytes is not None and size > max_bytes:
+            raise error(f"{where} is {size:,} bytes, more than the {max_bytes:,} it may have")
         raw = path.read_bytes()
     except OSError as exc:
         raise error(f"{where} cannot be read: {exc.strerror or exc}") from None
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
+        hint = f"; expected {expected}" if expected else ""
         raise error(
-            f"{where} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})"
+            f"{where} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}){hint}"
         ) from None
 
 

@@ -65,35 +65,28 @@ def build_viewer(run: RunData) -> go.Figure:
                 marker=dict(size=8, color=color, symbol=symbol, line=dict(color="black", width=2)),
             )
         )
-    for name, ref in run.references.items():
+    # Planner references (pruned waypoints) and the learning-free rule's path where it arrives.
+    drawn = [
+        (name, grid.to_metric(ref.waypoints), f"({ref.length:.2f} cells)", "dash", 4)
+        for name, ref in run.references.items()
+    ] + [
+        (name, grid.to_metric(r["cells"]), f"no learning ({r['steps']} steps)", "dashdot", 3)
+        for name, r in run.rule.items()
+        if r.get("success") and "cells" in r
+    ]
+    for name, p, note, dash, width in drawn:
         style = REFERENCES[name]
-        p = grid.to_metric(ref.waypoints)
         fig.add_trace(
             go.Scatter3d(
                 x=p[:, 0],
                 y=p[:, 1],
                 z=p[:, 2],
                 mode="lines+markers",
-                name=f"{style['label']} ({ref.length:.2f} cells)",
-                line=dict(color=style["color"], width=4, dash="dash"),
-                marker=dict(size=3, color=style["color"]),
+                name=f"{style['label']} {note}",
+                line=dict(color=style["color"], width=width, dash=dash),
+                marker=dict(size=width - 1, color=style["color"]),
             )
         )
-    for name, rec in run.rule.items():  # the learning-free rule, where it arrives
-        if rec.get("success") and "cells" in rec:
-            style = REFERENCES[name]
-            p = grid.to_metric(rec["cells"])
-            fig.add_trace(
-                go.Scatter3d(
-                    x=p[:, 0],
-                    y=p[:, 1],
-                    z=p[:, 2],
-                    mode="lines+markers",
-                    name=f"{style['label']}, no learning ({rec['steps']} steps)",
-                    line=dict(color=style["color"], width=3, dash="dashdot"),
-                    marker=dict(size=2, color=style["color"]),
-                )
-            )
     for name, learner in run.learners.items():
         color = learner_color(name)
         for seed in sorted(learner.evals):

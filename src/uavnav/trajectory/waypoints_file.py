@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from uavnav.config import read_text
 from uavnav.errors import TrajectoryError
 
 #: Largest |x|, |y| or |z| accepted (metres): 1000 km, a local frame around the export origin.
@@ -34,28 +35,13 @@ AXES = ("x", "y", "z")
 
 
 def _read_text(path: Path) -> str:
-    where = f"waypoints file {path}"
-    if os.path.isdir(path):
-        raise TrajectoryError(f"{where} is a folder, not a file")
-    if not os.path.isfile(path):
-        raise TrajectoryError(f"{where} does not exist")
-    try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise TrajectoryError(
-                f"{where} is {size:,} bytes, more than the {MAX_FILE_BYTES:,} a waypoints file "
-                "may have"
-            )
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise TrajectoryError(f"{where} cannot be read: {exc.strerror or exc}") from None
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise TrajectoryError(
-            f"{where} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
-            "expected x,y,z CSV or JSON"
-        ) from None
+    return read_text(
+        path,
+        f"waypoints file {path}",
+        TrajectoryError,
+        max_bytes=MAX_FILE_BYTES,
+        expected="x,y,z CSV or JSON",
+    )
 
 
 def _coordinate(value: float, axis: str, where: str) -> float:
