@@ -4,7 +4,7 @@ Pipeline: map -> mdp -> learn -> plan (waypoints) -> trajectory -> flight -> rep
 Importing the package registers the Gymnasium environment ``uavnav/Grid3D-v0``.
 """
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 
 def _register_gymnasium_env() -> None:
