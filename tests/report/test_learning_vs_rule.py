@@ -105,3 +105,9 @@ def test_an_older_run_without_the_rule_is_inconclusive(tmp_path: Path) -> None:
     summary = summarize(write_run(tmp_path / "run"))
     assert summary["claims"][-1]["verdict"] == "inconclusive"
     assert "older uavnav" in learning_table(summary)[0]
+
+
+def test_the_paper_length_claim_compares_only_the_papers_learners(tmp_path: Path) -> None:
+    root = write_run(tmp_path / "run", learners=("dqn-er", "proposed", "proposed-plus"), fail=())
+    claim = next(c for c in summarize(root)["claims"] if "shortest path" in c["claim"])
+    assert "dqn-er" in claim["text"] and "proposed-plus" not in claim["text"]

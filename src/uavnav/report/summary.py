@@ -269,11 +269,11 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
         claims.append(_claim(c2, verdict, text))
 
     # 3. proposed flies the shortest path, about 10.72 grid units.
-    c3 = "proposed gives the shortest path among the learners"
-    lengths = {
+    c3 = "proposed gives the shortest path among the paper's learners"
+    lengths = {  # the paper's four only: proposed-plus and the ablations are not its claim
         n: e["planned_length_cells"]["iqm"]["value"]
         for n, e in learners.items()
-        if e["planned_length_cells"]["iqm"]["value"] is not None
+        if n in PAPER_LEARNERS and e["planned_length_cells"]["iqm"]["value"] is not None
     }
     if "proposed" not in lengths or len(lengths) < 2:
         claims.append(
@@ -291,8 +291,9 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
             f"shortest other learner, {best_other}, at {theirs:.2f}."
         )
         verdict = "agrees" if mine < theirs else "disagrees"
-        if run.missing and verdict == "agrees":  # a missing learner might fly shorter
-            text += f" Missing (not compared): {', '.join(run.missing)}."
+        absent = [n for n in run.missing if n in PAPER_LEARNERS]
+        if absent and verdict == "agrees":  # a missing learner might fly shorter
+            text += f" Missing (not compared): {', '.join(absent)}."
             verdict = "inconclusive"
         claims.append(_claim(c3, verdict, text))
     c4 = f"proposed's path is about {PAPER_LENGTH_CELLS} grid units (paper's map)"
