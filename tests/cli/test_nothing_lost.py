@@ -202,17 +202,18 @@ def test_variant_precedence_is_one_for_all(tmp_path: Path) -> None:
 def test_ctrl_c_exits_130_and_says_how_to_resume(maps, tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     args = tiny_train(maps["a"], out, "--set", "checkpoint_every=10")
-    args[args.index("--episodes") + 1] = "1000000"
+    args[args.index("--episodes") + 1] = "100000"  # far more than it will run
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-c", "from uavnav.cli import main; main()", *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     progress = out / "checkpoints" / "progress.json"
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300
     while not progress.is_file() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
     assert progress.is_file(), proc.communicate()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    # Generous: on a loaded 2-core CI machine the chunk in flight and the exit can be slow.
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     lines = [line for line in err.splitlines() if line.startswith("interrupted")]
