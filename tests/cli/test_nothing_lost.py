@@ -204,7 +204,10 @@ def test_ctrl_c_exits_130_and_says_how_to_resume(maps, tmp_path: Path) -> None:
     args = tiny_train(maps["a"], out, "--set", "checkpoint_every=10")
     args[args.index("--episodes") + 1] = "100000"  # far more than it will run
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    cmd = [sys.executable, "-c", "from uavnav.cli import main; main()", *args]
+    # A shell that starts jobs in the background (CI's among them) ignores SIGINT for them, and
+    # the child would inherit that; give it Python's own handler, as a terminal's Ctrl-C finds.
+    boot = "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+    cmd = [sys.executable, "-c", boot + "from uavnav.cli import main; main()", *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     progress = out / "checkpoints" / "progress.json"
     deadline = time.monotonic() + 300
