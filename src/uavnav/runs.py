@@ -200,7 +200,7 @@ def clear_run_folder(out: Path, kind: str) -> None:
         )
     ours = RUN_ENTRIES[kind]
     foreign = sorted(
-        p.name for p in out.iterdir() if p.name not in ours and not _is_temporary(p.name)
+        p.name for p in out.iterdir() if p.name not in ours and not _is_temporary(p.name, ours)
     )
     if foreign:
         shown = ", ".join(foreign[:5]) + (
@@ -217,9 +217,10 @@ def clear_run_folder(out: Path, kind: str) -> None:
             entry.unlink()
 
 
-def _is_temporary(name: str) -> bool:
-    """A temporary file left by an interrupted atomic write (see :func:`uavnav.io.atomic_path`)."""
-    return name.startswith(".") and name.count(".") >= 2
+def _is_temporary(name: str, ours: frozenset[str]) -> bool:
+    """A temporary file an interrupted atomic write of one of ``ours`` left behind
+    (``.metrics.k3j9x2ab.csv``, see :func:`uavnav.io.atomic_path`); a user's dotfile is not."""
+    return any(name.startswith(f".{Path(entry).stem}.") for entry in ours)
 
 
 def check_writable(path: str | Path) -> None:

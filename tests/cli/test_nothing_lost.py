@@ -223,3 +223,17 @@ def test_ctrl_c_exits_130_and_says_how_to_resume(maps, tmp_path: Path) -> None:
     assert len(lines) == 1 and "--resume" in lines[0] and str(out) in lines[0], err
     assert json.loads(progress.read_text())["episodes_done"] >= 10
     assert (out / "checkpoints" / "state.npz").is_file()
+
+
+def test_force_keeps_a_users_dotfile_but_clears_an_interrupted_write(maps, tmp_path, capsys):
+    out = tmp_path / "dots"
+    code, _, err = run_main(tiny_train(maps["a"], out), capsys)
+    assert code == 0, err
+    (out / ".notes.txt").write_text("mine")
+    line = assert_usage_error(*run_main(tiny_train(maps["a"], out, "--force"), capsys))
+    assert ".notes.txt" in line and (out / ".notes.txt").read_text() == "mine"
+    (out / ".notes.txt").unlink()
+    (out / ".metrics.k3j9x2ab.csv").write_text("half")  # left by a killed atomic write
+    code, _, err = run_main(tiny_train(maps["a"], out, "--force"), capsys)
+    assert code == 0, err
+    assert not (out / ".metrics.k3j9x2ab.csv").exists()
