@@ -174,11 +174,11 @@ def compare(
     from uavnav.learn.experiment import train_run
 
     grid.require_reachable()
-    from uavnav.learn.memory import check_training_memory
+    from uavnav.learn.memory import check_training_memory, network_input_size
 
     for variant in config.learners():  # refuse an oversized learner before the folder opens
         cfg = config.train_config(variant)
-        check_training_memory(cfg, cfg.observation.size(grid.shape), grid_shape=grid.shape)
+        check_training_memory(cfg, network_input_size(cfg, grid.shape), grid_shape=grid.shape)
     if generalist is not None:
         from uavnav.learn.generalize import load_policy
 

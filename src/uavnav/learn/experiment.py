@@ -24,7 +24,7 @@ from uavnav.io import write_json, write_text
 from uavnav.learn.checkpoint import load_state, save_state
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.evaluate import greedy_rollout, policy_field
-from uavnav.learn.memory import check_training_memory
+from uavnav.learn.memory import check_training_memory, network_input_size
 from uavnav.learn.train import Trainer, TrainState, make_train, map_bank, seed_keys
 from uavnav.maps.grid import GridMap
 from uavnav.runs import METRIC_COLUMNS, open_run_folder
@@ -271,7 +271,7 @@ def train_run(
     """
     grid.require_reachable()
     # before the run folder is opened, so a refused config leaves nothing behind
-    obs_size = config.observation.size(grid.shape)
+    obs_size = network_input_size(config, grid.shape)
     check_training_memory(config, obs_size, grid_shape=grid.shape)
     out_dir = Path(out) if out is not None else None
     resumed = False

@@ -230,14 +230,14 @@ def train_generalist(
         write_metrics_csv,
         write_tensorboard,
     )
-    from uavnav.learn.memory import check_training_memory
+    from uavnav.learn.memory import check_training_memory, network_input_size
 
     out = Path(out_dir)
     tcfg = config.train
     shape = config.maps.shape
     check_training_memory(  # before the folder is opened or any map generated
         tcfg,
-        tcfg.observation.size(shape),
+        network_input_size(tcfg, shape),
         n_maps=config.train_maps,
         grid_shape=shape,
         prefix="train.",

@@ -61,6 +61,14 @@ _METRICS = 6
 _UPDATE_COPIES = 6
 
 
+def network_input_size(config: TrainConfig, grid_shape: tuple[int, ...]) -> int:
+    """Width of what the network sees on maps of ``grid_shape``: the observation, through
+    Fourier features when they are on (the buffer stores it so, too)."""
+    from uavnav.learn.networks import encoded_size
+
+    return encoded_size(config.observation.size(grid_shape), config.learner.input_octaves)
+
+
 def machine_memory_bytes() -> int:
     """Physical memory, or the cgroup (container) limit when that is lower; the fallback when
     neither can be read."""

@@ -36,11 +36,10 @@ from uavnav.learn.dqn import (
     shaping_potential,
     td_targets,
 )
-from uavnav.learn.memory import check_training_memory
+from uavnav.learn.memory import check_training_memory, network_input_size
 from uavnav.learn.networks import (
     QParams,
     apply_mlp,
-    encoded_size,
     fourier_features,
     init_mlp,
     q_values,
@@ -213,7 +212,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     octaves = lcfg.input_octaves
     # What the network sees: the observation, through Fourier features when they are on. They
     # are computed once per step and stored in the buffer, so updates never recompute them.
-    obs_size = encoded_size(ocfg.size(grid_shape), octaves)  # type: ignore[arg-type]
+    obs_size = network_input_size(config, grid_shape)
     check_training_memory(
         config,
         obs_size,
