@@ -7,8 +7,8 @@ from pathlib import Path
 import typer
 
 from uavnav.config import load_config
-from uavnav.errors import ConfigError, RunFolderError
-from uavnav.runs import check_writable, open_run_folder
+from uavnav.errors import ConfigError
+from uavnav.runs import open_run_folder
 
 
 def fly(
@@ -33,9 +33,6 @@ def fly(
     from uavnav.maps import load_map
 
     settings = load_config(FlightConfig, config, overrides)
-    if out.exists() and not out.is_dir():
-        raise RunFolderError(f"--out {out} is a file, not a folder")
-    check_writable(out)
     grid = load_map(map_spec)
     if path in ("astar", "anyangle"):
         from uavnav.plan.anyangle import anyangle
