@@ -18,6 +18,10 @@ class UnreachableGoalError(MapError):
     """No 6-connected path joins start and goal."""
 
 
+class MapWarning(UserWarning):
+    """A map was read, but not as fully as asked (an open mesh gives only its surface cells)."""
+
+
 class ConfigError(UavnavError):
     """A configuration field has an unknown name or a value outside its range."""
 

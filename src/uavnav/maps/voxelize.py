@@ -1,0 +1,276 @@
+"""Metric data (points, boxes, mesh cells) to an occupancy grid: cell size, bounds, ground, inflate.
+
+The grid's frame is set by the bounds and the cell size ``S = (Sx, Sy, Sz)``: cell ``(i, j, k)``
+covers ``[min + i·S, min + (i+1)·S)`` on x, y and z (rows x, cols y, altitudes z), so its origin
+is the bounds' minimum corner.
+
+- Given bounds ``xmin,ymin,zmin,xmax,ymax,zmax``: ``⌈(max − min)/S⌉`` cells per axis (the last
+  cell may reach past ``max``).
+- Default bounds, the data's bounding box: a point cloud gets ``⌊(max − min)/S⌋ + 1`` cells so
+  that its highest point lies inside the grid; solids (mesh, OctoMap leaves) ``⌈(max − min)/S⌉``,
+  since a cell beyond a solid's face only touches it.
+
+Every step is vectorised over the points or boxes; the grid size is checked
+(:func:`~uavnav.maps.grid.check_size`) before any array of cells is allocated.
+
+Inflation grows obstacles by a radius ``R`` (metres): a cell becomes an obstacle when its centre
+lies within ``R`` of an obstacle cell's centre (a Euclidean distance transform, exact for
+rectangular cells). Obstacles up to ``R`` outside the bounds count: the data is voxelised on a
+grid padded by ``⌈R/S⌉`` cells, inflated, then cropped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from uavnav.errors import MapError
+from uavnav.maps.grid import check_size
+from uavnav.maps.images import MetricGrid
+
+#: Cell edge (metres) of a point cloud or mesh when no cell size is given.
+DEFAULT_CELL_SIZE_M = 1.0
+#: Slack (in cells) for rounding: data that ends within this of a cell edge does not start a cell.
+ROUNDING_CELLS = 1e-6
+
+
+@dataclass(frozen=True)
+class VoxelConfig:
+    """How a point cloud, mesh or OctoMap becomes cells; None leaves a field to its default."""
+
+    cell_size: tuple[float, ...] | None = None
+    """Cell edge (metres): one value, or x, y, z; None: 1 m, or an OctoMap's resolution."""
+    bounds: tuple[float, ...] | None = None
+    """xmin, ymin, zmin, xmax, ymax, zmax (metres); None: the data's bounding box."""
+    inflate: float | None = None
+    """Grow obstacles by this radius (metres), the vehicle's radius; None: 0."""
+    ground: float | None = None
+    """Drop data below this height (metres), e.g. a LiDAR scan's ground returns; None: keep all."""
+
+    def __post_init__(self) -> None:
+        if self.cell_size is not None:
+            sizes = _numbers(self.cell_size, "cell_size", "one number or three (metres)")
+            if len(sizes) == 1:
+                sizes = sizes * 3
+            if len(sizes) != 3 or not all(s > 0 for s in sizes):
+                raise MapError(
+                    f"cell_size must be one positive number or three (metres), got "
+                    f"{_show(self.cell_size)}"
+                )
+            object.__setattr__(self, "cell_size", tuple(sizes))
+        if self.bounds is not None:
+            expected = "6 numbers xmin,ymin,zmin,xmax,ymax,zmax (metres)"
+            bounds = _numbers(self.bounds, "bounds", expected)
+            if len(bounds) != 6:
+                raise MapError(f"bounds must be {expected}, got {_show(self.bounds)}")
+            for axis, name in enumerate("xyz"):
+                if not bounds[axis] < bounds[axis + 3]:
+                    raise MapError(
+                        f"bounds must have {name}min < {name}max, got {name}min={bounds[axis]} "
+                        f"and {name}max={bounds[axis + 3]} in {_show(self.bounds)}"
+                    )
+            object.__setattr__(self, "bounds", tuple(bounds))
+        if self.inflate is not None:
+            (radius,) = _numbers([self.inflate], "inflate", "a radius ≥ 0 (metres)")
+            if radius < 0:
+                raise MapError(f"inflate must be a radius ≥ 0 (metres), got {self.inflate}")
+            object.__setattr__(self, "inflate", radius)
+        if self.ground is not None:
+            (height,) = _numbers([self.ground], "ground", "a height (metres)")
+            object.__setattr__(self, "ground", height)
+
+    def given(self) -> list[str]:
+        """Names of the fields set (not None)."""
+        names = ("cell_size", "bounds", "inflate", "ground")
+        return [name for name in names if getattr(self, name) is not None]
+
+    def merged(self, over: VoxelConfig | None) -> VoxelConfig:
+        """This config with the fields that ``over`` sets replaced by its values."""
+        if over is None:
+            return self
+        fields = {
+            name: getattr(over, name) if getattr(over, name) is not None else getattr(self, name)
+            for name in ("cell_size", "bounds", "inflate", "ground")
+        }
+        return VoxelConfig(**fields)
+
+
+def _show(value: object) -> str:
+    if isinstance(value, (list, tuple)):
+        return ",".join(str(v) for v in value)
+    return repr(value)
+
+
+def _numbers(value: object, name: str, expected: str) -> list[float]:
+    values = list(value) if isinstance(value, (list, tuple)) else [value]
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise MapError(f"{name} must be {expected}, got {_show(value)}")
+        try:
+            f = float(v)
+        except OverflowError:
+            f = math.inf
+        if not math.isfinite(f):
+            raise MapError(f"{name} must be {expected} (finite), got {_show(value)}")
+        out.append(f)
+    return out
+
+
+@dataclass(frozen=True)
+class VoxelFrame:
+    """The grid being filled: the cropped grid's frame plus the padding kept for inflation."""
+
+    origin: tuple[float, float, float]
+    """Corner of the cropped grid (metres): the bounds' minimum."""
+    cell_size: tuple[float, float, float]
+    """Cell edges along x, y, z (metres)."""
+    shape: tuple[int, int, int]
+    """Cells of the cropped grid along x, y, z."""
+    pad: tuple[int, int, int]
+    """Cells added on each side for inflation."""
+    where: str
+    """The source, for messages."""
+
+    @property
+    def padded_shape(self) -> tuple[int, int, int]:
+        return tuple(n + 2 * p for n, p in zip(self.shape, self.pad, strict=True))  # type: ignore[return-value]
+
+    @property
+    def padded_origin(self) -> np.ndarray:
+        return np.asarray(self.origin) - np.asarray(self.pad) * np.asarray(self.cell_size)
+
+    def describe_bounds(self) -> str:
+        top = np.asarray(self.origin) + np.asarray(self.shape) * np.asarray(self.cell_size)
+        return ", ".join(f"{name} [{self.origin[i]:g}, {top[i]:g})" for i, name in enumerate("xyz"))
+
+
+def describe_extent(lo: np.ndarray, hi: np.ndarray) -> str:
+    """``x 0..4, y 0..2, z 0..1`` for an error message."""
+    return ", ".join(f"{name} {lo[i]:g}..{hi[i]:g}" for i, name in enumerate("xyz"))
+
+
+def frame_for(
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cfg: VoxelConfig,
+    where: str,
+    *,
+    points: bool,
+    default_cell_size: float = DEFAULT_CELL_SIZE_M,
+) -> VoxelFrame:
+    """The frame that covers ``cfg.bounds`` (or the data's box ``lo``..``hi``), size-checked."""
+    size = np.asarray(cfg.cell_size or (default_cell_size,) * 3, dtype=float)
+    if cfg.bounds is not None:
+        bmin = np.asarray(cfg.bounds[:3], dtype=float)
+        bmax = np.asarray(cfg.bounds[3:], dtype=float)
+    else:
+        bmin, bmax = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        cells = (bmax - bmin) / size
+    if not np.all(np.isfinite(cells)):
+        raise MapError(
+            f"{where}: the extent {describe_extent(bmin, bmax)} at cell size "
+            f"{_show(size.tolist())} m is too large to grid"
+        )
+    if points and cfg.bounds is None:
+        counts = [math.floor(c) + 1 for c in cells]
+    else:
+        counts = [max(1, math.ceil(c - ROUNDING_CELLS)) for c in cells]
+    shape = (counts[0], counts[1], counts[2])
+    extent = (
+        f"bounds {_show(list(cfg.bounds))}"
+        if cfg.bounds is not None
+        else f"the data's bounding box ({describe_extent(bmin, bmax)})"
+    )
+    try:
+        check_size(shape, "grid")
+    except MapError as exc:
+        raise MapError(
+            f"{where}: cell size {_show(size.tolist())} m over {extent}: {exc}; "
+            "give a larger cell size or smaller bounds"
+        ) from None
+    radius = cfg.inflate or 0.0
+    pad = tuple(math.ceil(radius / s - ROUNDING_CELLS) if radius > 0 else 0 for s in size)
+    frame = VoxelFrame(
+        origin=(float(bmin[0]), float(bmin[1]), float(bmin[2])),
+        cell_size=(float(size[0]), float(size[1]), float(size[2])),
+        shape=shape,
+        pad=pad,  # type: ignore[arg-type]
+        where=where,
+    )
+    try:
+        check_size(frame.padded_shape, "grid padded for inflation")
+    except MapError as exc:
+        raise MapError(f"{where}: inflate {radius} m: {exc}") from None
+    return frame
+
+
+def point_cells(points: np.ndarray, frame: VoxelFrame) -> np.ndarray:
+    """bool (padded shape): True where at least one point lies in the cell."""
+    shape = frame.padded_shape
+    occ = np.zeros(shape, dtype=bool)
+    if len(points) == 0:
+        return occ
+    idx = np.floor((points - frame.padded_origin) / np.asarray(frame.cell_size))
+    inside = np.all((idx >= 0) & (idx < np.asarray(shape)), axis=1)
+    idx = idx[inside].astype(np.int64)
+    occ.ravel()[np.ravel_multi_index((idx[:, 0], idx[:, 1], idx[:, 2]), shape)] = True
+    return occ
+
+
+def box_cells(lo: np.ndarray, hi: np.ndarray, frame: VoxelFrame) -> np.ndarray:
+    """bool (padded shape): True where a cell overlaps (in volume) one of the boxes
+    ``[lo, hi)``, each (N, 3) metres; a 3D difference array, then prefix sums."""
+    shape = np.asarray(frame.padded_shape)
+    occ = np.zeros(frame.padded_shape, dtype=bool)
+    if len(lo) == 0:
+        return occ
+    size = np.asarray(frame.cell_size)
+    first = np.floor((lo - frame.padded_origin) / size + ROUNDING_CELLS).astype(np.int64)
+    last = np.ceil((hi - frame.padded_origin) / size - ROUNDING_CELLS).astype(np.int64)
+    first = np.clip(first, 0, shape)
+    last = np.clip(last, 0, shape)
+    keep = np.all(last > first, axis=1)
+    first, last = first[keep], last[keep]
+    if len(first) == 0:
+        return occ
+    diff = np.zeros(tuple(shape + 1), dtype=np.int32)
+    for corner in range(8):
+        pick = [(corner >> axis) & 1 for axis in range(3)]
+        at = [np.where(pick[a], last[:, a], first[:, a]) for a in range(3)]
+        sign = -1 if sum(pick) % 2 else 1
+        np.add.at(diff, (at[0], at[1], at[2]), sign)
+    counts = diff.cumsum(0).cumsum(1).cumsum(2)[:-1, :-1, :-1]
+    return counts > 0
+
+
+def inflate(
+    occupancy: np.ndarray, cell_size: tuple[float, float, float], radius: float
+) -> np.ndarray:
+    """Obstacles grown by ``radius`` metres: a cell is blocked when its centre lies within
+    ``radius`` of an obstacle cell's centre (anisotropic cells handled by the distance metric)."""
+    if radius <= 0 or not occupancy.any():
+        return occupancy
+    distance = ndimage.distance_transform_edt(~occupancy, sampling=cell_size)
+    return distance <= radius * (1 + 1e-9)
+
+
+def finish(
+    padded: np.ndarray, frame: VoxelFrame, cfg: VoxelConfig, what: str, extent: str
+) -> MetricGrid:
+    """Inflate the padded grid, crop it to the frame, and refuse a grid with no obstacle."""
+    grown = inflate(padded, frame.cell_size, cfg.inflate or 0.0)
+    px, py, pz = frame.pad
+    nx, ny, nz = frame.shape
+    occ = np.ascontiguousarray(grown[px : px + nx, py : py + ny, pz : pz + nz])
+    if not occ.any():
+        bounds = f"bounds {_show(list(cfg.bounds))}" if cfg.bounds is not None else "the grid"
+        raise MapError(
+            f"{frame.where}: {bounds} contain no data ({frame.describe_bounds()}); the {what} "
+            f"spans {extent}"
+        )
+    return MetricGrid(occ, frame.cell_size, frame.origin)

@@ -1,0 +1,118 @@
+"""Voxelisation shared by the metric readers: frame, size limit, points and boxes to cells,
+inflation; checked against occupancy worked out by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from uavnav.errors import MapError
+from uavnav.maps.voxelize import (
+    VoxelConfig,
+    box_cells,
+    finish,
+    frame_for,
+    inflate,
+    point_cells,
+)
+
+
+def test_config_normalises_and_refuses_bad_values():
+    assert VoxelConfig(cell_size=(0.5,)).cell_size == (0.5, 0.5, 0.5)
+    assert VoxelConfig(cell_size=0.5).cell_size == (0.5, 0.5, 0.5)  # type: ignore[arg-type]
+    with pytest.raises(MapError, match=r"cell_size .*got 0.0,1.0,1.0"):
+        VoxelConfig(cell_size=(0.0, 1.0, 1.0))
+    with pytest.raises(MapError, match=r"xmin < xmax, got xmin=4.0 and xmax=1.0"):
+        VoxelConfig(bounds=(4, 0, 0, 1, 1, 1))
+    with pytest.raises(MapError, match=r"bounds must be 6 numbers.*got 1,2,3"):
+        VoxelConfig(bounds=(1, 2, 3))
+    with pytest.raises(MapError, match=r"inflate must be a radius ≥ 0.*-0.5"):
+        VoxelConfig(inflate=-0.5)
+    with pytest.raises(MapError, match=r"ground must be a height .*nan"):
+        VoxelConfig(ground=float("nan"))
+
+
+def test_frame_shapes_follow_the_documented_rules():
+    lo, hi = np.zeros(3), np.array([4.0, 2.0, 1.0])
+    cloud = frame_for(lo, hi, VoxelConfig(cell_size=(0.5,)), "t", points=True)
+    assert cloud.shape == (9, 5, 3)  # ⌊extent/S⌋ + 1: the highest point is inside
+    solid = frame_for(lo, hi, VoxelConfig(cell_size=(0.5,)), "t", points=False)
+    assert solid.shape == (8, 4, 2)  # ⌈extent/S⌉
+    given = frame_for(lo, hi, VoxelConfig(cell_size=(0.3,), bounds=(0, 0, 0, 1, 1, 1)), "t",
+                      points=True)  # fmt: skip
+    assert given.shape == (4, 4, 4) and given.origin == (0.0, 0.0, 0.0)
+    padded = frame_for(lo, hi, VoxelConfig(cell_size=(0.5, 0.5, 0.25), inflate=0.6), "t",
+                       points=False)  # fmt: skip
+    assert padded.pad == (2, 2, 3) and padded.padded_shape == (12, 8, 10)
+
+
+def test_a_grid_over_the_size_limit_is_refused_before_allocation():
+    cfg = VoxelConfig(cell_size=(0.01,), bounds=(0, 0, 0, 40, 40, 10))
+    with pytest.raises(MapError, match=r"cell size 0.01.*shape \(4000, 4000, 1000\).*GiB") as info:
+        frame_for(np.zeros(3), np.ones(3), cfg, "cloud c.ply", points=True)
+    assert "cloud c.ply" in str(info.value) and "16,000,000,000 cells" in str(info.value)
+
+
+def test_points_mark_the_cells_that_hold_them():
+    cfg = VoxelConfig(cell_size=(1.0,), bounds=(0, 0, 0, 3, 3, 3))
+    frame = frame_for(np.zeros(3), np.ones(3), cfg, "t", points=True)
+    points = np.array([[0.5, 0.5, 0.5], [2.99, 0.0, 1.0], [3.0, 0.5, 0.5], [-0.1, 1, 1]])
+    occ = point_cells(points, frame)
+    expected = np.zeros((3, 3, 3), dtype=bool)
+    expected[0, 0, 0] = expected[2, 0, 1] = True  # x = 3.0 and x = -0.1 are outside
+    assert np.array_equal(occ, expected)
+
+
+def test_boxes_mark_every_cell_they_overlap_in_volume():
+    cfg = VoxelConfig(cell_size=(0.5,), bounds=(0, 0, 0, 2, 2, 2))
+    frame = frame_for(np.zeros(3), np.ones(3), cfg, "t", points=False)
+    lo = np.array([[0.5, 0.5, 0.0], [1.2, 0.1, 1.4]])
+    hi = np.array([[1.0, 1.5, 0.5], [1.3, 0.2, 1.6]])
+    occ = box_cells(lo, hi, frame)
+    expected = np.zeros((4, 4, 4), dtype=bool)
+    expected[1, 1:3, 0] = True  # an aligned box: only its own cells, not its neighbours
+    expected[2, 0, 2:4] = True  # z 1.4..1.6 straddles the boundary at 1.5
+    assert np.array_equal(occ, expected)
+
+
+def test_inflate_by_one_cell_is_the_six_neighbour_dilation():
+    occ = np.zeros((5, 5, 5), dtype=bool)
+    occ[2, 2, 2] = occ[0, 4, 4] = True
+    grown = inflate(occ, (0.4, 0.4, 0.4), 0.4)
+    expected = occ.copy()
+    for cell in ((2, 2, 2), (0, 4, 4)):
+        for axis in range(3):
+            for step in (-1, 1):
+                n = list(cell)
+                n[axis] += step
+                if 0 <= n[axis] < 5:
+                    expected[tuple(n)] = True
+    assert np.array_equal(grown, expected)
+    cross = ndimage.generate_binary_structure(3, 1)
+    assert np.array_equal(grown, ndimage.binary_dilation(occ, cross))
+
+
+def test_inflate_measures_metres_on_rectangular_cells():
+    occ = np.zeros((7, 7, 7), dtype=bool)
+    occ[3, 3, 3] = True
+    grown = inflate(occ, (0.5, 0.5, 1.0), 1.0)  # two cells along x and y, one along z
+    assert grown[1, 3, 3] and grown[5, 3, 3] and grown[3, 1, 3] and not grown[0, 3, 3]
+    assert grown[3, 3, 2] and grown[3, 3, 4] and not grown[3, 3, 1]
+    assert grown[2, 2, 3] and not grown[2, 3, 2]  # √(0.5² + 1²) > 1
+
+
+def test_inflation_sees_obstacles_just_outside_the_bounds():
+    cfg = VoxelConfig(cell_size=(1.0,), bounds=(0, 0, 0, 3, 3, 3), inflate=1.0)
+    frame = frame_for(np.zeros(3), np.ones(3), cfg, "t", points=True)
+    points = np.array([[-0.5, 1.5, 1.5]])  # one cell outside x = 0
+    grid = finish(point_cells(points, frame), frame, cfg, "cloud", "x")
+    assert grid.occupancy.sum() == 1 and grid.occupancy[0, 1, 1]
+
+
+def test_bounds_without_data_are_refused_naming_them():
+    cfg = VoxelConfig(cell_size=(1.0,), bounds=(10, 10, 10, 12, 12, 12))
+    frame = frame_for(np.zeros(3), np.ones(3), cfg, "cloud c.ply", points=True)
+    occ = point_cells(np.array([[0.5, 0.5, 0.5]]), frame)
+    with pytest.raises(MapError, match=r"bounds 10.0,10.0,10.0,12.0,12.0,12.0 contain no data"):
+        finish(occ, frame, cfg, "cloud", "x 0.5..0.5")
