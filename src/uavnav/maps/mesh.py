@@ -1,0 +1,344 @@
+"""Triangle meshes (``.stl``, ``.obj``, ``.ply`` with faces, ``.glb``) to a grid.
+
+A **closed** mesh (every edge shared by an even number of faces, after merging vertices that
+coincide) is a filled solid: a cell whose centre lies inside it is an obstacle. Inside is decided
+exactly by parity: a vertical ray through each column of cell centres crosses the surface an odd
+number of times below an inside centre. Each crossing is found by 2D edge functions evaluated the
+same way by the two faces that share an edge, with a tie rule that gives a ray through an edge or
+a vertex to exactly one face, so no crossing is counted twice or missed. No spatial index (rtree,
+embree) is needed.
+
+Its surface cells are added too, so that a part thinner than a cell (a pole, a wire) stays an
+obstacle: the faces are sampled every half cell, and a sample marks its cell only when it lies
+strictly inside that cell, so no cell that merely touches the solid from outside is marked.
+
+An **open** mesh (a scan of façades, a terrain sheet) has no inside: its surface cells, every cell
+holding a sample of a face, are obstacles, and a :class:`~uavnav.errors.MapWarning` says so.
+
+``.stl`` (ASCII and binary) and ``.obj`` are read here; ``.ply`` through plyfile and ``.glb``
+through trimesh, from the ``uavnav[maps]`` extra.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import warnings
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from uavnav.errors import MapError, MapWarning
+from uavnav.maps.extras import require
+from uavnav.maps.grid import describe_bytes
+from uavnav.maps.images import MetricGrid
+from uavnav.maps.ply import read_ply, triangulate
+from uavnav.maps.voxelize import VoxelConfig, VoxelFrame, describe_extent, finish, frame_for
+
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb")
+#: (triangle, cell column) pairs, or face samples, handled at a time (bounds the memory).
+CHUNK = 2_000_000
+#: A sample closer than this (in cells) to a cell face does not mark a closed mesh's cell.
+BOUNDARY_CELLS = 1e-6
+
+
+class Mesh(NamedTuple):
+    """Triangles over shared vertices."""
+
+    vertices: np.ndarray
+    """(V, 3) float64, metres."""
+    triangles: np.ndarray
+    """(T, 3) int64 indices into ``vertices``."""
+
+
+def _detail(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _read_bytes(path: Path, where: str) -> bytes:
+    if os.path.isdir(path):
+        raise MapError(f"{where} is a folder, not a file")
+    if not os.path.isfile(path):
+        raise MapError(f"{where} does not exist")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    if not raw:
+        raise MapError(f"{where} is empty (0 bytes)")
+    return raw
+
+
+def _floats(tokens: list[bytes], where: str) -> np.ndarray:
+    try:
+        return np.array([float(t) for t in tokens], dtype=np.float64)
+    except ValueError as exc:
+        raise MapError(f"{where}: a coordinate is not a number: {_detail(exc)}") from None
+
+
+# -- readers -------------------------------------------------------------------------------------
+def read_stl(path: Path) -> Mesh:
+    """An ASCII or binary STL (binary when its size is 84 + 50 × its triangle count)."""
+    where = f"STL file {path}"
+    raw = _read_bytes(path, where)
+    if len(raw) >= 84:
+        (count,) = struct.unpack("<I", raw[80:84])
+        if len(raw) == 84 + 50 * count:
+            rows = np.frombuffer(
+                raw, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
+                count=count, offset=84,
+            )  # fmt: skip
+            corners = rows["v"].astype(np.float64).reshape(-1, 3)
+            return Mesh(corners, np.arange(len(corners)).reshape(-1, 3))
+    if not raw.lstrip().lower().startswith(b"solid"):
+        raise MapError(
+            f"{where} is neither ASCII STL (starting 'solid') nor binary STL (84 + 50 × "
+            f"triangles bytes): {describe_bytes(raw[:64])}"
+        )
+    tokens = np.array(raw.split())
+    at = np.flatnonzero(np.char.lower(tokens) == b"vertex")
+    if len(at) % 3 or np.any(at + 3 >= len(tokens) + 1):
+        raise MapError(f"{where}: {len(at)} 'vertex' lines, expected 3 per facet (truncated?)")
+    corners = _floats(list(tokens[(at[:, None] + np.arange(1, 4)).ravel()]), where).reshape(-1, 3)
+    return Mesh(corners, np.arange(len(corners)).reshape(-1, 3))
+
+
+def read_obj(path: Path) -> Mesh:
+    """A Wavefront OBJ: its ``v`` and ``f`` lines (``f`` as ``i``, ``i/t``, ``i/t/n``, ``i//n``,
+    negative indices counted from the end); polygons become triangle fans."""
+    where = f"OBJ file {path}"
+    raw = _read_bytes(path, where)
+    vertex_tokens: list[bytes] = []
+    faces: list[list[int]] = []
+    for number, line in enumerate(raw.splitlines(), start=1):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == b"v":
+            if len(words) < 4:
+                raise MapError(f"{where}: line {number} 'v' needs x y z, got {line[:60]!r}")
+            vertex_tokens.extend(words[1:4])
+        elif words[0] == b"f":
+            try:
+                indices = [int(w.split(b"/")[0]) for w in words[1:]]
+            except ValueError:
+                raise MapError(
+                    f"{where}: line {number} 'f' needs vertex numbers, got {line[:60]!r}"
+                ) from None
+            seen = len(vertex_tokens) // 3
+            faces.append([i - 1 if i > 0 else seen + i for i in indices])
+    vertices = _floats(vertex_tokens, where).reshape(-1, 3)
+    if not faces:
+        return Mesh(vertices, np.zeros((0, 3), dtype=np.int64))
+    return Mesh(vertices, triangulate(faces, len(vertices), where))
+
+
+def read_glb(path: Path) -> Mesh:
+    """A binary glTF (``.glb``) scene through trimesh, every node's mesh in world coordinates."""
+    where = f"glTF file {path}"
+    _read_bytes(path, where)
+    trimesh = require("trimesh", ".glb")
+    try:
+        loaded = trimesh.load(str(path), file_type="glb", force="mesh", process=False)
+        vertices = np.asarray(loaded.vertices, dtype=np.float64).reshape(-1, 3)
+        triangles = np.asarray(loaded.faces, dtype=np.int64).reshape(-1, 3)
+    except Exception as exc:  # trimesh raises many types for a corrupt file
+        raise MapError(f"{where} cannot be read (truncated or corrupt?): {_detail(exc)}") from None
+    if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+        raise MapError(f"{where}: a face refers to a vertex outside the {len(vertices)} vertices")
+    return Mesh(vertices, triangles)
+
+
+def read_mesh(path: str | Path) -> Mesh:
+    """The triangles of a mesh file, by its suffix; a mesh with no faces is refused."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".stl":
+        mesh = read_stl(path)
+    elif suffix == ".obj":
+        mesh = read_obj(path)
+    elif suffix == ".ply":
+        vertices, triangles = read_ply(path)
+        mesh = Mesh(vertices, np.zeros((0, 3), np.int64) if triangles is None else triangles)
+    elif suffix == ".glb":
+        mesh = read_glb(path)
+    else:
+        raise MapError(f"mesh {path}: expected a {', '.join(MESH_SUFFIXES)} file, got {suffix!r}")
+    if len(mesh.triangles) == 0:
+        raise MapError(f"mesh file {path} has no faces ({len(mesh.vertices)} vertices)")
+    used = mesh.vertices[np.unique(mesh.triangles)]
+    if not np.all(np.isfinite(used)):
+        raise MapError(f"mesh file {path} has a face with a non-finite vertex coordinate")
+    return mesh
+
+
+# -- geometry ------------------------------------------------------------------------------------
+def merged(mesh: Mesh) -> Mesh:
+    """Vertices at the same position merged, and faces that repeat a vertex dropped."""
+    vertices, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    triangles = inverse.reshape(-1)[mesh.triangles]
+    keep = (
+        (triangles[:, 0] != triangles[:, 1])
+        & (triangles[:, 1] != triangles[:, 2])
+        & (triangles[:, 2] != triangles[:, 0])
+    )
+    return Mesh(vertices, triangles[keep])
+
+
+def is_closed(mesh: Mesh) -> bool:
+    """Whether every edge is shared by an even number of faces (a watertight surface)."""
+    edges = np.concatenate([mesh.triangles[:, [0, 1]], mesh.triangles[:, [1, 2]],
+                            mesh.triangles[:, [2, 0]]])  # fmt: skip
+    edges.sort(axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return bool(len(counts)) and bool(np.all(counts % 2 == 0))
+
+
+def _chunks(sizes: np.ndarray) -> list[slice]:
+    """Consecutive ranges of items whose ``sizes`` add up to about :data:`CHUNK` each."""
+    ends = np.cumsum(sizes)
+    out, start = [], 0
+    while start < len(sizes):
+        base = ends[start - 1] if start else 0
+        stop = int(np.searchsorted(ends, base + CHUNK, side="right"))
+        stop = max(stop, start + 1)
+        out.append(slice(start, stop))
+        start = stop
+    return out
+
+
+def _expand(count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For items with ``count`` sub-items each: (item of each sub-item, its index 0..count−1)."""
+    item = np.repeat(np.arange(len(count)), count)
+    offsets = np.cumsum(count) - count
+    return item, np.arange(int(count.sum())) - offsets[item]
+
+
+def inside_cells(mesh: Mesh, frame: VoxelFrame) -> np.ndarray:
+    """bool (padded shape): cells whose centre lies inside the closed mesh (parity along z)."""
+    shape = frame.padded_shape
+    origin, size = frame.padded_origin, np.asarray(frame.cell_size)
+    corners = mesh.vertices[mesh.triangles]  # (T, 3, 3)
+    xy, z = corners[:, :, :2], corners[:, :, 2]
+    area = (xy[:, 1, 0] - xy[:, 0, 0]) * (xy[:, 2, 1] - xy[:, 0, 1]) - (
+        xy[:, 1, 1] - xy[:, 0, 1]
+    ) * (xy[:, 2, 0] - xy[:, 0, 0])
+    lo = np.ceil((xy.min(axis=1) - origin[:2]) / size[:2] - 0.5).astype(np.int64)
+    hi = np.floor((xy.max(axis=1) - origin[:2]) / size[:2] - 0.5).astype(np.int64)
+    lo = np.maximum(lo, 0)
+    hi = np.minimum(hi, np.asarray(shape[:2]) - 1)
+    span = np.maximum(hi - lo + 1, 0)
+    count = np.where(area != 0, span[:, 0] * span[:, 1], 0)
+    hits: list[np.ndarray] = []
+    for part in _chunks(count):
+        t, local = _expand(count[part])
+        if len(t) == 0:
+            continue
+        t_all = t + part.start
+        width = span[t_all, 1]
+        i = lo[t_all, 0] + local // width
+        j = lo[t_all, 1] + local % width
+        q = np.column_stack([origin[0] + (i + 0.5) * size[0], origin[1] + (j + 0.5) * size[1]])
+        tri = xy[t_all]
+        sign = np.sign(area[t_all])
+        inside = np.ones(len(t), dtype=bool)
+        edge = []
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            pa, pb = tri[:, a], tri[:, b]
+            swap = (pa[:, 0] > pb[:, 0]) | ((pa[:, 0] == pb[:, 0]) & (pa[:, 1] > pb[:, 1]))
+            u = np.where(swap[:, None], pb, pa)
+            v = np.where(swap[:, None], pa, pb)
+            e = (v[:, 0] - u[:, 0]) * (q[:, 1] - u[:, 1]) - (v[:, 1] - u[:, 1]) * (
+                q[:, 0] - u[:, 0]
+            )
+            e = np.where(swap, -e, e) * sign  # the same number, up to sign, for both faces
+            d = (pb - pa) * sign[:, None]  # the edge's direction, counter-clockwise
+            tie = (d[:, 1] > 0) | ((d[:, 1] == 0) & (d[:, 0] < 0))
+            inside &= (e > 0) | ((e == 0) & tie)
+            edge.append(e)
+        if not inside.any():
+            continue
+        e0, e1, e2 = (e[inside] for e in edge)
+        zt = z[t_all[inside]]
+        height = (e1 * zt[:, 0] + e2 * zt[:, 1] + e0 * zt[:, 2]) / (e0 + e1 + e2)
+        above = np.floor((height - origin[2]) / size[2] - 0.5).astype(np.int64) + 1
+        above = np.clip(above, 0, shape[2])
+        hits.append((i[inside] * shape[1] + j[inside]) * (shape[2] + 1) + above)
+    if not hits:
+        return np.zeros(shape, dtype=bool)
+    flat = np.concatenate(hits)
+    crossings = np.bincount(flat, minlength=shape[0] * shape[1] * (shape[2] + 1))
+    crossings = crossings.reshape(shape[0], shape[1], shape[2] + 1)[:, :, :-1]
+    return (np.cumsum(crossings, axis=2) % 2).astype(bool)
+
+
+def surface_cells(mesh: Mesh, frame: VoxelFrame, *, strict: bool) -> np.ndarray:
+    """bool (padded shape): cells holding a sample of a face (samples every half cell);
+    ``strict``: only samples away from every cell face count."""
+    shape = np.asarray(frame.padded_shape)
+    origin, size = frame.padded_origin, np.asarray(frame.cell_size)
+    occ = np.zeros(frame.padded_shape, dtype=bool)
+    corners = mesh.vertices[mesh.triangles]
+    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
+    steps = np.maximum(1, np.ceil(longest / (size.min() / 2))).astype(np.int64)
+    count = (steps + 1) * (steps + 2) // 2
+    for part in _chunks(count):
+        t, local = _expand(count[part])
+        t_all = t + part.start
+        n = steps[t_all]
+        row = np.floor((np.sqrt(8 * local + 1) - 1) / 2).astype(np.int64)
+        row -= (row * (row + 1) // 2 > local).astype(np.int64)  # guard against sqrt rounding
+        row += ((row + 1) * (row + 2) // 2 <= local).astype(np.int64)
+        col = local - row * (row + 1) // 2
+        w = np.column_stack([n - row, row - col, col]) / n[:, None]
+        points = np.einsum("sk,skd->sd", w, corners[t_all])
+        rel = (points - origin) / size
+        cells = np.floor(rel)
+        keep = np.all((cells >= 0) & (cells < shape), axis=1)
+        if strict:
+            frac = rel - cells
+            keep &= np.all((frac > BOUNDARY_CELLS) & (frac < 1 - BOUNDARY_CELLS), axis=1)
+        idx = cells[keep].astype(np.int64)
+        occ[idx[:, 0], idx[:, 1], idx[:, 2]] = True
+    return occ
+
+
+def voxelize_mesh(mesh: Mesh, cfg: VoxelConfig, where: str) -> MetricGrid:
+    """A grid of the mesh: filled when closed, its surface (with a warning) when open."""
+    mesh = merged(mesh)
+    if len(mesh.triangles) == 0:
+        raise MapError(f"{where} has no faces with three distinct vertices")
+    used = mesh.vertices[np.unique(mesh.triangles)]
+    lo, hi = used.min(axis=0), used.max(axis=0)
+    extent = describe_extent(lo, hi)
+    box_lo = lo.copy()
+    if cfg.ground is not None:
+        if cfg.ground >= hi[2]:
+            raise MapError(
+                f"{where}: ground {cfg.ground} m is above the whole mesh (its top is at z = "
+                f"{hi[2]:g} m)"
+            )
+        box_lo[2] = max(lo[2], cfg.ground)
+    frame = frame_for(box_lo, hi, cfg, where, points=False)
+    closed = is_closed(mesh)
+    if closed:
+        occ = inside_cells(mesh, frame) | surface_cells(mesh, frame, strict=True)
+    else:
+        warnings.warn(
+            f"{where} is not closed (some edges belong to one face only): only the cells its "
+            "surface passes through are obstacles, not its inside",
+            MapWarning,
+            stacklevel=2,
+        )
+        occ = surface_cells(mesh, frame, strict=False)
+    if cfg.ground is not None:
+        tops = frame.padded_origin[2] + (np.arange(occ.shape[2]) + 1) * frame.cell_size[2]
+        occ[:, :, tops <= cfg.ground] = False
+    return finish(occ, frame, cfg, "mesh", extent)
+
+
+def load_mesh(path: str | Path, cfg: VoxelConfig | None = None) -> MetricGrid:
+    """A mesh file as an occupancy grid with its metric frame."""
+    path = Path(path)
+    return voxelize_mesh(read_mesh(path), cfg or VoxelConfig(), f"mesh {path}")
