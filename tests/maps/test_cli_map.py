@@ -15,6 +15,15 @@ from uavnav.cli import app, main
 from uavnav.maps import load_map
 from uavnav.maps.grid import MOVES, GridMap
 
+from .clouds import (
+    AREA,
+    BOXES,
+    box_mesh,
+    box_surface_points,
+    surface_occupancy,
+    write_pcd,
+    write_stl,
+)
 from .conftest import write_png
 
 runner = CliRunner()
@@ -83,6 +92,9 @@ def test_convert_an_image_with_cells_to_npz(tmp_path):
         ["map", "check", "paper", "--goal", "3,3,0"],  # inside an obstacle
         ["map", "convert", "paper", "--out", "paper.png"],
         ["map", "show", "paper", "--out", "paper.jpg"],
+        ["map", "check", "paper", "--bounds", "0,0,0,1,1,1"],  # not a metric source
+        ["map", "check", "paper", "--start-m", "1,2"],
+        ["map", "check", "paper", "--cell-size", "0.5,1"],
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, argv):
@@ -104,3 +116,31 @@ def test_unreachable_goal_fails_check(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit) as info:
         main()
     assert info.value.code == 2 and "unreachable" in capsys.readouterr().err
+
+
+def test_convert_a_cloud_keeps_its_metric_frame(tmp_path):
+    src = write_pcd(tmp_path / "c.pcd", box_surface_points())
+    out = tmp_path / "c.npz"
+    bounds = ",".join(str(v) for v in AREA)
+    args = ["map", "convert", str(src), "--out", str(out), "--cell-size", "0.5", "--bounds",
+            bounds, "--start-m", "0.2,0.2,2.9", "--goal-m", "3.9,0.1,0.1"]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    grid = GridMap.load(out)
+    assert grid.cell_size == (0.5, 0.5, 0.5) and grid.origin == (0.0, 0.0, 0.0)
+    assert grid.start == (0, 0, 5) and grid.goal == (7, 0, 0)
+    assert np.array_equal(grid.occupancy, surface_occupancy(BOXES, 0.5, AREA[:3], (8, 8, 6)))
+    inflated = runner.invoke(app, [*args, "--force", "--inflate", "0.5"])
+    assert inflated.exit_code == 0, inflated.output
+    assert GridMap.load(out).occupancy.sum() > grid.occupancy.sum()
+
+
+def test_an_open_mesh_prints_one_warning_line(tmp_path):
+    vertices, triangles = box_mesh(BOXES)
+    src = write_stl(tmp_path / "open.stl", vertices, triangles[:-1], binary=True)
+    args = ["map", "check", str(src), "--cell-size", "0.25", "--start", "0,15,11", "--goal",
+            "15,0,11", "--bounds", ",".join(str(v) for v in AREA)]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "warning: mesh" in result.stderr and "is not closed" in result.stderr
+    assert json.loads(result.stdout)["shape"] == [16, 16, 12]

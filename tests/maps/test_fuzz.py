@@ -1,7 +1,9 @@
 """Fuzzing of every input reader: only uavnav's own errors may escape, and what loads is valid.
 
 Each reader reachable through :func:`uavnav.maps.load_map` (``.npz``, ``.npy``, images, slice
-stacks and folders, ROS ``.yaml`` + ``.pgm``, map-spec ``.yaml``), the waypoint reader of
+stacks and folders, ROS ``.yaml`` + ``.pgm``, map-spec ``.yaml``, point clouds ``.ply``/``.pcd``/
+``.las``/``.laz``, meshes ``.stl``/``.obj``/``.glb``, OctoMaps ``.bt``/``.ot``), the waypoint
+reader of
 ``uavnav trajectory`` and the config YAML reader get random bytes, valid files cut at a random
 length or with random bytes overwritten, random arrays under random keys and random YAML
 mappings. A reader may only raise :class:`~uavnav.errors.MapError` /
@@ -18,6 +20,7 @@ import io
 import json
 import math
 import tempfile
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -32,11 +35,21 @@ from hypothesis.extra import numpy as hnp
 from PIL import Image
 
 from uavnav.config import read_yaml
-from uavnav.errors import ConfigError, MapError, TrajectoryError
+from uavnav.errors import ConfigError, MapError, MapWarning, TrajectoryError
 from uavnav.maps import GridMap, load_map
 from uavnav.maps.grid import MAX_CELLS
 from uavnav.maps.sources import SOURCES, _option_names
 from uavnav.trajectory.waypoints_file import MAX_COORDINATE_M, read_waypoints
+
+from .clouds import (
+    box_mesh,
+    box_surface_points,
+    write_obj,
+    write_pcd,
+    write_ply_cloud,
+    write_ply_mesh,
+    write_stl,
+)
 
 FAST_EXAMPLES = 25
 SLOW_EXAMPLES = 2000
@@ -54,7 +67,8 @@ FAST = settings.get_profile("uavnav-fuzz-fast")
 SLOW = settings.get_profile("uavnav-fuzz-slow")
 
 #: Suffixes a random file is given, one per map reader.
-MAP_SUFFIXES = (".npz", ".npy", ".png", ".pgm", ".tif", ".gif", ".bmp", ".jpg", ".yaml")
+MAP_SUFFIXES = (".npz", ".npy", ".png", ".pgm", ".tif", ".gif", ".bmp", ".jpg", ".yaml", ".ply",
+                ".pcd", ".las", ".laz", ".stl", ".obj", ".glb", ".bt", ".ot")  # fmt: skip
 
 
 def fuzz_test(*strategies: st.SearchStrategy) -> Callable:
@@ -90,6 +104,44 @@ def _image_bytes(frames: list[np.ndarray], fmt: str, mode: str | None = None) ->
     else:
         images[0].save(buffer, format=fmt)
     return buffer.getvalue()
+
+
+def _metric_files() -> dict[str, bytes]:
+    """Small clouds, meshes and (when their writers are installed) LAS and OctoMap files."""
+    boxes = np.array([[1.1, 0.7, 0.2, 2.3, 1.8, 1.4], [2.6, 2.2, 0.2, 3.7, 3.3, 2.3]])
+    points = box_surface_points(boxes, step=0.5)
+    vertices, triangles = box_mesh(boxes)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        write_ply_cloud(folder / "cloud.ply", points, binary=True)
+        write_ply_cloud(folder / "text.ply", points, binary=False)
+        write_pcd(folder / "cloud.pcd", points, "binary")
+        write_pcd(folder / "text.pcd", points, "ascii")
+        write_stl(folder / "boxes.stl", vertices, triangles, binary=True)
+        write_stl(folder / "text.stl", vertices, triangles, binary=False)
+        write_obj(folder / "boxes.obj", vertices, triangles)
+        write_ply_mesh(folder / "mesh.ply", vertices, triangles)
+        try:
+            import laspy
+
+            las = laspy.LasData(laspy.LasHeader(point_format=3, version="1.2"))
+            las.header.scales = [1e-3] * 3
+            las.x, las.y, las.z = points[:, 0], points[:, 1], points[:, 2]
+            las.write(str(folder / "cloud.las"))
+        except ImportError:
+            pass
+        try:
+            import pyoctomap
+
+            tree = pyoctomap.OcTree(0.5)
+            for p in points[::7]:
+                tree.updateNode(p, True)
+            tree.updateInnerOccupancy()
+            tree.writeBinary(str(folder / "tree.bt"))
+            tree.write(str(folder / "tree.ot"))
+        except ImportError:
+            pass
+        return {p.name: p.read_bytes() for p in folder.iterdir()}
 
 
 def _valid_files() -> dict[str, bytes]:
@@ -133,12 +185,18 @@ def _valid_files() -> dict[str, bytes]:
             b"start: [0, 0, 3]\ngoal: [5, 6, 3]\ncell_size: [2.0, 2.0, 1.0]\n"
         ),
         "slices.yaml": (b"source: slices\nimages: stack.tif\nstart: [0, 0, 0]\ngoal: [5, 6, 0]\n"),
+        "cloud.yaml": (
+            b"source: pointcloud\nfile: cloud.pcd\ncell_size: 0.5\nbounds: [0, 0, 0, 4, 4, 3]\n"
+            b"inflate: 0.3\nground: 0.1\nstart_m: [0.1, 0.1, 2.9]\ngoal_m: [3.9, 0.1, 2.9]\n"
+        ),
+        **_metric_files(),
     }
 
 
 VALID = _valid_files()
 #: Files every example's folder holds, so that a spec or ROS YAML can name a real input.
-SUPPORT = ("map.npz", "voxels.npy", "height.png", "map.pgm", "stack.tif", "mixed.tif")
+SUPPORT = ("map.npz", "voxels.npy", "height.png", "map.pgm", "stack.tif", "mixed.tif", "cloud.pcd",
+           "boxes.stl")  # fmt: skip
 
 
 def _folder(root: Path) -> Path:
@@ -157,7 +215,9 @@ def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def check_map_loads(source: Path | str, start: Any = None, goal: Any = None) -> GridMap | None:
     """load_map either raises MapError/ConfigError or returns a valid map."""
     try:
-        grid = load_map(source, start=start, goal=goal)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MapWarning)  # an open mesh: it still loads
+            grid = load_map(source, start=start, goal=goal)
     except (MapError, ConfigError) as exc:
         assert str(exc), "an error must say what is wrong"
         assert "Traceback" not in str(exc)
@@ -416,13 +476,21 @@ SPEC_KEYS = sorted(
      "map", "seed", "altitudes", "threshold", "scale", "levels", "invert", "obstacle_height",
      "unknown", "altitude_cell_size", "density", "column_weight", "box_weight", "voxel_weight",
      "column_footprint_min", "column_footprint_max", "column_height_min", "column_height_max",
-     "box_size_min", "box_size_max", "min_distance_fraction", "carve"}
+     "box_size_min", "box_size_max", "min_distance_fraction", "carve", "start_m", "goal_m",
+     "bounds", "inflate", "ground"}
 )  # fmt: skip
 #: Values typical of each key, so that many specs get past the first check.
 KEY_VALUES: dict[str, st.SearchStrategy] = {
     "source": st.sampled_from([*SOURCES, "bogus"]),
     "preset": st.sampled_from(["paper", "city", "random", "nope"]),
-    "file": st.sampled_from(["map.npz", "voxels.npy", "height.png", "missing.npz", "."]),
+    "file": st.sampled_from(
+        ["map.npz", "voxels.npy", "height.png", "missing.npz", ".", "cloud.pcd", "boxes.stl"]
+    ),
+    "start_m": st.lists(st.floats(-1, 5), min_size=2, max_size=4),
+    "goal_m": st.lists(st.floats(-1, 5), min_size=2, max_size=4),
+    "bounds": st.lists(st.floats(-1, 5), min_size=5, max_size=7),
+    "inflate": st.floats(-0.5, 1.5),
+    "ground": st.floats(-1, 3),
     "image": st.sampled_from(["height.png", "map.pgm", "map.npz", "stack.tif", "nope.png", "."]),
     "images": st.sampled_from(["stack.tif", "mixed.tif", ".", ["height.png", "map.pgm"], []]),
     "map": st.sampled_from(["ros.yaml", "spec.yaml", "map.pgm", "."]),

@@ -166,9 +166,9 @@ def test_bare_image_and_unknown_files(tmp_path):
     assert grid.shape == (2, 2, 10) and grid.occupancy[0, 1].all()
     with pytest.raises(UavnavError, match="carries no start"):
         load_map(path)
-    (tmp_path / "m.obj").write_text("v 0 0 0")
+    (tmp_path / "m.dae").write_text("<COLLADA/>")  # .obj is a mesh now (uavnav.maps.mesh)
     with pytest.raises(UavnavError, match="expected a preset name"):
-        load_map(tmp_path / "m.obj")
+        load_map(tmp_path / "m.dae")
     with pytest.raises(UavnavError, match="no such file"):
         load_map(tmp_path / "absent.npz")
     with pytest.raises(UavnavError, match="start must be 3 integers"):

@@ -1,0 +1,146 @@
+"""Meshes (.stl, .obj, .ply, .glb): a closed mesh of boxes is filled (every cell whose centre is
+inside, and no cell that does not overlap a box), an open one gives its surface with a warning."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uavnav.errors import MapError, MapWarning
+from uavnav.maps import load_map
+from uavnav.maps.mesh import Mesh, voxelize_mesh
+from uavnav.maps.voxelize import VoxelConfig
+
+from .clouds import (
+    AREA,
+    BOXES,
+    box_mesh,
+    cell_overlap,
+    centre_inside,
+    write_obj,
+    write_ply_mesh,
+    write_stl,
+)
+
+CELL = 0.25
+SHAPE = (16, 16, 12)
+ENDS = {"start": (0, 15, 11), "goal": (15, 0, 11)}
+CFG = VoxelConfig(cell_size=(CELL,), bounds=AREA)
+
+
+def _check_filled(grid, boxes: np.ndarray) -> None:
+    inside = centre_inside(boxes, CELL, AREA[:3], SHAPE)
+    overlap = cell_overlap(boxes, CELL, AREA[:3], SHAPE)
+    occ = grid.occupancy
+    assert np.all(occ[inside]), "a cell whose centre is inside a box is free"
+    assert not np.any(occ & ~overlap), "a cell that does not overlap a box is an obstacle"
+
+
+def _files(tmp_path, vertices, triangles) -> list:
+    files = [
+        write_stl(tmp_path / "b.stl", vertices, triangles, binary=True),
+        write_stl(tmp_path / "a.stl", vertices, triangles, binary=False),
+        write_obj(tmp_path / "m.obj", vertices, triangles),
+    ]
+    if __import__("importlib").util.find_spec("plyfile"):
+        files.append(write_ply_mesh(tmp_path / "m.ply", vertices, triangles))
+    return files
+
+
+def test_every_format_fills_the_boxes_and_gives_the_same_grid(tmp_path):
+    vertices, triangles = box_mesh(BOXES)
+    grids = [load_map(f, **ENDS, voxels=CFG) for f in _files(tmp_path, vertices, triangles)]
+    for grid in grids:
+        assert grid.shape == SHAPE and grid.cell_size == (CELL,) * 3
+        _check_filled(grid, BOXES)
+        assert np.array_equal(grid.occupancy, grids[0].occupancy)
+
+
+def test_glb_through_trimesh(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    vertices, triangles = box_mesh(BOXES)
+    path = tmp_path / "m.glb"
+    path.write_bytes(trimesh.Trimesh(vertices, triangles, process=False).export(file_type="glb"))
+    grid = load_map(path, **ENDS, voxels=CFG)
+    expected = load_map(write_stl(tmp_path / "m.stl", vertices, triangles, True), **ENDS,
+                        voxels=CFG)  # fmt: skip
+    assert np.array_equal(grid.occupancy, expected.occupancy)
+
+
+def test_a_box_on_cell_boundaries_marks_exactly_its_own_cells():
+    box = np.array([[1.0, 1.0, 0.5, 2.0, 1.5, 1.5]])
+    grid = voxelize_mesh(Mesh(*box_mesh(box)), CFG, "box")
+    expected = np.zeros(SHAPE, dtype=bool)
+    expected[4:8, 4:6, 2:6] = True
+    assert np.array_equal(grid.occupancy, expected)
+
+
+def test_a_wall_thinner_than_a_cell_stays_an_obstacle():
+    wall = np.array([[1.55, 0.3, 0.3, 1.6, 3.7, 2.7]])  # 5 cm thick, no cell centre inside
+    grid = voxelize_mesh(Mesh(*box_mesh(wall)), CFG, "wall")
+    assert not centre_inside(wall, CELL, AREA[:3], SHAPE).any()
+    assert np.array_equal(grid.occupancy, cell_overlap(wall, CELL, AREA[:3], SHAPE))
+
+
+def test_rays_through_edges_and_vertices_count_once():
+    # Cell centres fall exactly on the box's faces, edges, vertices and face diagonals.
+    box = np.array([[0.625, 0.625, 0.625, 1.625, 1.625, 1.625]])
+    grid = voxelize_mesh(Mesh(*box_mesh(box)), CFG, "box")
+    _check_filled(grid, box)
+    apex_and_base = [[1.125, 1.125, 2.125], [0.125, 0.125, 0.125], [2.125, 0.125, 0.125],
+                     [2.125, 2.125, 0.125], [0.125, 2.125, 0.125]]  # fmt: skip
+    faces = [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1], [1, 3, 2], [1, 4, 3]]
+    tip = Mesh(np.array(apex_and_base), np.array(faces))
+    pyramid = voxelize_mesh(tip, CFG, "pyramid").occupancy
+    assert pyramid[4, 4, 0:8].all() and not pyramid[4, 4, 9:].any()  # the apex column
+    assert not pyramid[:, :, 9:].any()
+
+
+def test_an_open_mesh_gives_its_surface_cells_with_a_warning():
+    vertices = np.array([[0.6, 0.6, 1.1], [3.4, 0.6, 1.1], [3.4, 3.4, 1.1], [0.6, 3.4, 1.1]])
+    sheet = Mesh(vertices, np.array([[0, 1, 2], [0, 2, 3]]))
+    with pytest.warns(MapWarning, match="not closed"):
+        grid = voxelize_mesh(sheet, CFG, "sheet")
+    expected = np.zeros(SHAPE, dtype=bool)
+    expected[2:14, 2:14, 4] = True
+    assert np.array_equal(grid.occupancy, expected)
+
+
+def test_ground_clears_the_cells_below_it():
+    grid = voxelize_mesh(Mesh(*box_mesh(BOXES)), VoxelConfig(cell_size=(CELL,), bounds=AREA,
+                                                             ground=1.0), "boxes")  # fmt: skip
+    full = voxelize_mesh(Mesh(*box_mesh(BOXES)), CFG, "boxes").occupancy
+    assert not grid.occupancy[:, :, :4].any()
+    assert np.array_equal(grid.occupancy[:, :, 4:], full[:, :, 4:])
+
+
+def test_bad_meshes_name_the_file(tmp_path):
+    (tmp_path / "v.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    with pytest.raises(MapError, match=r"v\.obj has no faces \(3 vertices\)"):
+        load_map(tmp_path / "v.obj", **ENDS)
+    (tmp_path / "f.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
+    with pytest.raises(MapError, match=r"f\.obj: a face refers to vertices \[0, 1, 8\].* 3 vert"):
+        load_map(tmp_path / "f.obj", **ENDS)
+    (tmp_path / "j.stl").write_bytes(b"\x01\x02junk")
+    with pytest.raises(MapError, match=r"j\.stl is neither ASCII STL"):
+        load_map(tmp_path / "j.stl", **ENDS)
+    vertices, triangles = box_mesh(BOXES)
+    path = write_stl(tmp_path / "b.stl", vertices, triangles, binary=True)
+    with pytest.raises(MapError, match=r"bounds 10.0,10.0,10.0,11.0,11.0,11.0 contain no data"):
+        load_map(path, **ENDS, voxels=VoxelConfig(bounds=(10, 10, 10, 11, 11, 11)))
+    with pytest.raises(MapError, match=r"ground 5.0 m is above the whole mesh"):
+        load_map(path, **ENDS, voxels=VoxelConfig(ground=5.0))
+
+
+def test_a_ply_without_faces_is_a_cloud_and_one_with_faces_a_mesh(tmp_path):
+    pytest.importorskip("plyfile")
+    vertices, triangles = box_mesh(BOXES)
+    mesh = load_map(write_ply_mesh(tmp_path / "m.ply", vertices, triangles), **ENDS, voxels=CFG)
+    _check_filled(mesh, BOXES)
+    spec = tmp_path / "s.yaml"
+    spec.write_text("source: pointcloud\nfile: m.ply\ncell_size: 0.25\nbounds: [0, 0, 0, 4, 4, 3]\n"
+                    "start: [0, 15, 11]\ngoal: [15, 0, 11]\n")  # fmt: skip
+    corners = load_map(spec).occupancy  # the same file read as a cloud: its 16 corners
+    assert corners.sum() == 16
+    spec.write_text(spec.read_text().replace("pointcloud", "mesh"))
+    assert np.array_equal(load_map(spec).occupancy, mesh.occupancy)

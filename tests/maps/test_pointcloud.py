@@ -1,0 +1,170 @@
+"""Point clouds (.ply, .pcd, .las/.laz): a cloud sampled on box surfaces gives the cells those
+surfaces pass through, computed from the boxes; every format gives the same grid."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from uavnav.errors import MapError
+from uavnav.maps import load_map
+from uavnav.maps.pointcloud import read_pcd
+from uavnav.maps.voxelize import VoxelConfig
+
+from .clouds import AREA, BOXES, box_surface_points, surface_occupancy, write_pcd, write_ply_cloud
+
+CELL = 0.5
+SHAPE = (8, 8, 6)
+ENDS = {"start": (0, 0, 0), "goal": (7, 7, 5)}
+AREA_CFG = VoxelConfig(cell_size=(CELL,), bounds=AREA)
+
+
+def expected() -> np.ndarray:
+    return surface_occupancy(BOXES, CELL, AREA[:3], SHAPE)
+
+
+def test_pcd_ascii_and_binary_give_the_surface_cells_of_the_boxes(tmp_path):
+    points = box_surface_points()
+    grids = [
+        load_map(write_pcd(tmp_path / f"{kind}.pcd", points, kind), **ENDS, voxels=AREA_CFG)
+        for kind in ("ascii", "binary")
+    ]
+    for grid in grids:
+        assert grid.shape == SHAPE and grid.cell_size == (CELL,) * 3 and grid.origin == (0, 0, 0)
+        assert np.array_equal(grid.occupancy, expected())
+
+
+def test_ply_ascii_and_binary_give_the_same_grid(tmp_path):
+    pytest.importorskip("plyfile")
+    points = box_surface_points()
+    binary = load_map(write_ply_cloud(tmp_path / "b.ply", points, True), **ENDS, voxels=AREA_CFG)
+    text = load_map(write_ply_cloud(tmp_path / "a.ply", points, False), **ENDS, voxels=AREA_CFG)
+    assert np.array_equal(binary.occupancy, expected())
+    assert np.array_equal(text.occupancy, binary.occupancy)
+
+
+@pytest.mark.parametrize("suffix", [".las", ".laz"])
+def test_las_and_laz_give_the_same_grid(tmp_path, suffix):
+    laspy = pytest.importorskip("laspy")
+    if suffix == ".laz":
+        pytest.importorskip("lazrs")
+    points = box_surface_points()
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.scales, header.offsets = [1e-4] * 3, [0, 0, 0]
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = points[:, 0], points[:, 1], points[:, 2]
+    las.write(str(tmp_path / f"c{suffix}"))
+    grid = load_map(tmp_path / f"c{suffix}", **ENDS, voxels=AREA_CFG)
+    assert np.array_equal(grid.occupancy, expected())
+
+
+def test_default_bounds_are_the_clouds_bounding_box(tmp_path):
+    points = box_surface_points()
+    grid = load_map(write_pcd(tmp_path / "c.pcd", points), start=(0, 0, 4), goal=(1, 0, 4),
+                    voxels=VoxelConfig(cell_size=(CELL,)))  # fmt: skip
+    lo, hi = BOXES[:, :3].min(0), BOXES[:, 3:].max(0)
+    assert np.allclose(grid.origin, lo)
+    assert grid.shape == tuple(int(v) for v in np.floor((hi - lo) / CELL) + 1)
+    assert np.array_equal(grid.occupancy, surface_occupancy(BOXES, CELL, lo, grid.shape))
+
+
+def test_bounds_crop_and_ground_drops_the_points_below(tmp_path):
+    floor = np.stack(np.meshgrid(np.arange(0.05, 4, 0.1), np.arange(0.05, 4, 0.1), [0.05],
+                                 indexing="ij"), -1).reshape(-1, 3)  # fmt: skip
+    path = write_pcd(tmp_path / "c.pcd", np.concatenate([box_surface_points(), floor]))
+    ends = {"start": (0, 0, 1), "goal": (7, 0, 1)}
+    with_floor = load_map(path, **ends, voxels=AREA_CFG).occupancy
+    assert with_floor[:, :, 0].all()
+    grid = load_map(path, **ends, voxels=VoxelConfig(cell_size=(CELL,), bounds=AREA, ground=0.1))
+    assert np.array_equal(grid.occupancy, expected())
+    crop = load_map(
+        path,
+        start=(0, 0, 0),
+        goal=(0, 1, 1),
+        voxels=VoxelConfig(cell_size=(CELL,), bounds=(2, 2, 0, 4, 4, 3), ground=0.1),
+    )
+    assert crop.origin == (2.0, 2.0, 0.0) and crop.shape == (4, 4, 6)  # fmt: skip
+    assert np.array_equal(crop.occupancy, expected()[4:, 4:, :])
+
+
+def test_metric_start_and_goal_land_in_the_cells_that_hold_them(tmp_path):
+    path = write_pcd(tmp_path / "c.pcd", box_surface_points())
+    grid = load_map(path, start_m=(0.2, 0.3, 2.9), goal_m=(3.99, 0.01, 0.6), voxels=AREA_CFG)
+    assert grid.start == (0, 0, 5) and grid.goal == (7, 0, 1)
+    assert np.allclose(grid.to_metric(grid.start), (0.25, 0.25, 2.75))
+
+
+def test_inflate_grows_the_cloud_and_blocks_a_start_beside_it(tmp_path):
+    path = write_pcd(tmp_path / "c.pcd", box_surface_points())
+    cfg = VoxelConfig(cell_size=(CELL,), bounds=AREA, inflate=CELL)
+    grid = load_map(path, start=(0, 7, 5), goal=(7, 0, 5), voxels=cfg)
+    from scipy import ndimage
+
+    cross = ndimage.generate_binary_structure(3, 1)
+    # inflating the padded grid then cropping: the boxes lie inside, so it is a plain dilation
+    assert np.array_equal(grid.occupancy, ndimage.binary_dilation(expected(), cross))
+    beside = (0.9, 1.0, 1.0)  # cell (1, 2, 2): free, but next to the first box's face cells
+    assert not expected()[1, 2, 2]
+    with pytest.raises(MapError, match=r"start_m \(0.9, 1, 1\) lies in cell \(1, 2, 2\), inside an "
+                       r"obstacle after inflating obstacles by 0.5 m"):  # fmt: skip
+        load_map(path, start_m=beside, goal=(7, 0, 5), voxels=cfg)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"start_m": (5.0, 1.0, 1.0), "goal": (7, 0, 5)}, r"start_m \(5, 1, 1\) is outside the "
+         r"grid's bounds \(x \[0, 4\), y \[0, 4\), z \[0, 3\)\)"),
+        ({"start": (0, 0, 0), "goal_m": (1.2, 1.0, 1.0)}, r"goal_m \(1.2, 1, 1\) lies in cell "
+         r"\(2, 2, 2\), inside an obstacle"),
+        ({"start": (0, 0, 0), "start_m": (1, 1, 1), "goal": (1, 1, 1)}, "not both"),
+    ],
+)  # fmt: skip
+def test_bad_metric_ends_name_the_value(tmp_path, kwargs, message):
+    path = write_pcd(tmp_path / "c.pcd", box_surface_points())
+    with pytest.raises(MapError, match=message):
+        load_map(path, voxels=AREA_CFG, **kwargs)
+
+
+def test_bad_clouds_name_the_file_and_the_value(tmp_path):
+    empty = write_pcd(tmp_path / "empty.pcd", np.zeros((0, 3)))
+    with pytest.raises(MapError, match=r"empty\.pcd is an empty cloud"):
+        load_map(empty, **ENDS, voxels=AREA_CFG)
+    nan = write_pcd(tmp_path / "nan.pcd", np.full((4, 3), np.nan))
+    with pytest.raises(MapError, match=r"nan\.pcd is an empty cloud"):
+        load_map(nan, **ENDS, voxels=AREA_CFG)
+    path = write_pcd(tmp_path / "c.pcd", box_surface_points())
+    with pytest.raises(MapError, match=r"bounds 10.0,10.0,0.0,12.0,12.0,3.0 contain no data"):
+        load_map(path, **ENDS, voxels=VoxelConfig(bounds=(10, 10, 0, 12, 12, 3)))
+    with pytest.raises(MapError, match=r"ground 9.0 m drops every point"):
+        load_map(path, **ENDS, voxels=VoxelConfig(ground=9.0))
+    with pytest.raises(MapError, match=r"cell size 0.001.*shape \(2601, 260\d, 210\d\).*GiB"):
+        load_map(path, **ENDS, voxels=VoxelConfig(cell_size=(0.001,)))
+    packed = tmp_path / "z.pcd"
+    packed.write_bytes(write_pcd(tmp_path / "z.pcd", box_surface_points()).read_bytes()
+                       .replace(b"DATA binary", b"DATA binary_compressed"))  # fmt: skip
+    with pytest.raises(MapError, match="binary_compressed"):
+        read_pcd(packed)
+    cut = tmp_path / "cut.pcd"
+    cut.write_bytes(path.read_bytes()[:-10])
+    with pytest.raises(MapError, match=r"cut\.pcd declares .* points .* bytes"):
+        read_pcd(cut)
+
+
+def test_a_ply_that_declares_more_rows_than_it_holds_is_refused(tmp_path):
+    path = write_ply_cloud(tmp_path / "c.ply", box_surface_points())
+    text = path.read_bytes().replace(b"element vertex ", b"element vertex 99999999", 1)
+    path.write_bytes(text)
+    with pytest.raises(MapError, match=r"c\.ply declares 99[\d,]+ rows"):
+        load_map(path, **ENDS)
+
+
+def test_without_the_extra_a_ply_names_the_install_command(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "plyfile", None)  # what `import plyfile` sees uninstalled
+    path = write_ply_cloud(tmp_path / "c.ply", box_surface_points())
+    with pytest.raises(
+        MapError, match=r"\.ply files needs .*'plyfile'.*pip install 'uavnav\[maps\]'"
+    ):
+        load_map(path, **ENDS, voxels=AREA_CFG)
