@@ -42,8 +42,11 @@ def _files(tmp_path, vertices, triangles) -> list:
         write_stl(tmp_path / "a.stl", vertices, triangles, binary=False),
         write_obj(tmp_path / "m.obj", vertices, triangles),
     ]
-    if __import__("importlib").util.find_spec("plyfile"):
-        files.append(write_ply_mesh(tmp_path / "m.ply", vertices, triangles))
+    try:
+        import plyfile  # noqa: F401
+    except ImportError:  # the uavnav[maps] extra is not installed: .ply is not read
+        return files
+    files.append(write_ply_mesh(tmp_path / "m.ply", vertices, triangles))
     return files
 
 
