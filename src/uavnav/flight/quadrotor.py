@@ -21,7 +21,19 @@ and the rotors' angular momentum Jr·Ω_r·z_body, with Ω_r = Ω1 − Ω2 + Ω3
 gyroscopic torque −ω × (Jr Ω_r z) = (−Jr Ω_r q, +Jr Ω_r p, 0). The yaw reaction of rotor
 *acceleration* (Jr·dΩ_r/dt) is neglected, as in the paper. Rotor speeds follow their command
 with an optional first-order lag (time constant τ_m), integrated exactly, and are saturated to
-the airframe's limits. There is no ground contact and no aerodynamic drag.
+the airframe's limits. There is no ground contact.
+
+Aerodynamic forces are RotorPy's (``rotorpy/vehicles/multirotor.py``, ``aero=True``) and act only
+when the air's velocity (``wind``, world frame) is passed to :func:`step`; without it the model
+is the paper's, drag-free. With v_a = Rᵀ(v − wind) the body airspeed and v_i = v_a + ω × r_i the
+airspeed at rotor i (hub r_i):
+
+    D   = −|v_a| diag(c_Dx, c_Dy, c_Dz) v_a          parasitic drag at the centre of mass
+    H_i = −Ω_i diag(k_d, k_d, k_z) v_i                rotor drag and induced inflow at hub i
+    T_i = b Ω_i² + k_h (v_i,x² + v_i,y²)              thrust with translational lift
+
+and the hub forces add the torques r_i × (H_i + k_h(…) z_b). RotorPy's flapping moment has
+k_flap = 0 for its airframes and is left out.
 
 Every function here is pure and written in ``jax.numpy`` so that the closed loop can run inside
 one ``lax.scan``; they also accept plain numpy inputs.
@@ -38,6 +50,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError
+
+#: Airframe fields of the aerodynamic model (all zero: no drag known).
+AERO_COEFFICIENTS = (
+    "parasitic_drag_x",
+    "parasitic_drag_y",
+    "parasitic_drag_z",
+    "rotor_drag",
+    "induced_inflow",
+    "translational_lift",
+)
 
 
 def _is_number(value: object) -> bool:
@@ -80,6 +102,18 @@ class Airframe:
     model treats rotor speeds as inputs (assumed)."""
     gravity: float = 9.81
     """g (m/s²)."""
+    parasitic_drag_x: float = 0.0
+    """c_Dx, frame drag along body x (N/(m/s)²); 0 = none known."""
+    parasitic_drag_y: float = 0.0
+    """c_Dy, frame drag along body y (N/(m/s)²)."""
+    parasitic_drag_z: float = 0.0
+    """c_Dz, frame drag along body z (N/(m/s)²)."""
+    rotor_drag: float = 0.0
+    """k_d, in-plane rotor drag (H force) per rotor speed and airspeed (N/(rad/s · m/s))."""
+    induced_inflow: float = 0.0
+    """k_z, axial (induced inflow) force per rotor speed and airspeed (N/(rad/s · m/s))."""
+    translational_lift: float = 0.0
+    """k_h, extra thrust per rotor per squared in-plane airspeed (N/(m/s)²)."""
 
     def __post_init__(self) -> None:
         if not all(_is_number(getattr(self, f.name)) for f in dataclasses.fields(self)[1:]):
@@ -99,7 +133,12 @@ class Airframe:
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ConfigError(f"airframe.{name} must be a positive number, got {value!r}")
-        for name in ("rotor_inertia", "rotor_speed_min", "motor_time_constant"):
+        for name in (
+            "rotor_inertia",
+            "rotor_speed_min",
+            "motor_time_constant",
+            *AERO_COEFFICIENTS,
+        ):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ConfigError(f"airframe.{name} must be ≥ 0, got {value!r}")
@@ -113,6 +152,11 @@ class Airframe:
                 f"airframe {self.name!r} cannot hover: 4·b·Ω_max² = {self.max_thrust:.3g} N is "
                 f"not above m·g = {self.mass * self.gravity:.3g} N"
             )
+
+    @property
+    def has_aerodynamics(self) -> bool:
+        """Whether any drag coefficient is known (non-zero)."""
+        return any(getattr(self, name) != 0 for name in AERO_COEFFICIENTS)
 
     @property
     def inertia(self) -> np.ndarray:
@@ -140,7 +184,10 @@ jax.tree_util.register_dataclass(
 #: onto this model: k_eta → thrust factor b, k_m → drag factor d, its hub distance 0.17 m → arm
 #: length l (RotorPy mounts the rotors in an 'x'; here they sit on the body axes, so roll/pitch
 #: torque per rotor-thrust difference is l instead of l/√2), tau_m → motor time constant. RotorPy
-#: models no rotor inertia, so Jr = 0; aerodynamic drag (c_D, k_d, k_z) is not modelled.
+#: models no rotor inertia, so Jr = 0. Its aerodynamic coefficients c_Dx, c_Dy, c_Dz, k_d, k_z and
+#: k_h are taken as they are (same file; RotorPy cites the UNM thesis
+#: digitalrepository.unm.edu/cgi/viewcontent.cgi?article=1189&context=ece_etds and IEEE 7991501,
+#: and notes that it divided k_d and k_z by ten); they act only when a flight has drag on.
 HUMMINGBIRD = Airframe(
     name="hummingbird",
     mass=0.500,
@@ -155,6 +202,12 @@ HUMMINGBIRD = Airframe(
     rotor_speed_max=1500.0,
     motor_time_constant=0.005,
     gravity=9.81,
+    parasitic_drag_x=0.5e-2,
+    parasitic_drag_y=0.5e-2,
+    parasitic_drag_z=1e-2,
+    rotor_drag=1.19e-4,
+    induced_inflow=2.32e-4,
+    translational_lift=3.39e-3,
 )
 
 OS4 = Airframe()
@@ -291,10 +344,55 @@ class _RigidBody(NamedTuple):
     body_rates: jnp.ndarray
 
 
-def _derivative(body: _RigidBody, rotor_speeds: jnp.ndarray, airframe: Airframe) -> _RigidBody:
+def rotor_positions(airframe: Airframe) -> jnp.ndarray:
+    """(4, 3) rotor hubs in the body frame ('+': front, right, back, left) (m)."""
+    arm = jnp.asarray(airframe.arm_length, dtype=float)
+    zero = jnp.zeros_like(arm)
+    return jnp.stack(
+        [
+            jnp.stack([arm, zero, zero]),
+            jnp.stack([zero, -arm, zero]),
+            jnp.stack([-arm, zero, zero]),
+            jnp.stack([zero, arm, zero]),
+        ]
+    )
+
+
+def aerodynamic_wrench(
+    body_airspeed: jnp.ndarray,
+    body_rates: jnp.ndarray,
+    rotor_speeds: jnp.ndarray,
+    airframe: Airframe,
+) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """RotorPy's drag and translational lift (module docstring) for one state: body force (3,)
+    in N and body torque (3,) in N·m, from the body airspeed v_a (m/s) and body rates (rad/s)."""
+    hubs = rotor_positions(airframe)
+    local = body_airspeed[None, :] + jnp.cross(body_rates[None, :], hubs)  # (4, 3)
+    c_d = jnp.stack(
+        [airframe.parasitic_drag_x, airframe.parasitic_drag_y, airframe.parasitic_drag_z]
+    )
+    drag = -jnp.sqrt(jnp.sum(body_airspeed**2)) * c_d * body_airspeed
+    k_rotor = jnp.stack([airframe.rotor_drag, airframe.rotor_drag, airframe.induced_inflow])
+    hub = -rotor_speeds[:, None] * k_rotor[None, :] * local
+    lift = airframe.translational_lift * (local[:, 0] ** 2 + local[:, 1] ** 2)
+    hub = hub.at[:, 2].add(lift)
+    return drag + jnp.sum(hub, axis=0), jnp.sum(jnp.cross(hubs, hub), axis=0)
+
+
+def _derivative(
+    body: _RigidBody,
+    rotor_speeds: jnp.ndarray,
+    airframe: Airframe,
+    wind: jnp.ndarray | None = None,
+) -> _RigidBody:
     thrust, torque = rotor_wrench(rotor_speeds, airframe)
     rot = rotation_matrix(body.attitude)
     accel = rot[..., :, 2] * (thrust / airframe.mass)[..., None]
+    if wind is not None:
+        airspeed = rot.T @ (body.velocity - wind)
+        force, aero_torque = aerodynamic_wrench(airspeed, body.body_rates, rotor_speeds, airframe)
+        accel = accel + rot @ force / airframe.mass
+        torque = torque + aero_torque
     accel = accel.at[..., 2].add(-airframe.gravity)
     w = body.body_rates
     qv, qw = body.attitude[..., :3], body.attitude[..., 3:]
@@ -324,9 +422,18 @@ def rotor_speeds_after(
     return command + (rotor_speeds - command) * decay
 
 
-def step(state: QuadState, command: jnp.ndarray, dt: float, airframe: Airframe) -> QuadState:
+def step(
+    state: QuadState,
+    command: jnp.ndarray,
+    dt: float,
+    airframe: Airframe,
+    wind: jnp.ndarray | None = None,
+) -> QuadState:
     """Advance ``dt`` seconds with rotor-speed ``command`` (rad/s, (4,)) held: classical RK4 on the
-    rigid body, exact first-order lag on the rotors, quaternion re-normalised after the step."""
+    rigid body, exact first-order lag on the rotors, quaternion re-normalised after the step.
+
+    With ``wind`` (3,) (the air's velocity in the world frame, m/s, held over the step) the
+    aerodynamic forces act (unbatched state only); without it the model is drag-free."""
     command = clip_rotor_speeds(command, airframe)
     omega0 = state.rotor_speeds
     omega_half = rotor_speeds_after(omega0, command, 0.5 * dt, airframe)
@@ -338,10 +445,10 @@ def step(state: QuadState, command: jnp.ndarray, dt: float, airframe: Airframe) 
     def shifted(k: _RigidBody, h: float) -> _RigidBody:
         return jax.tree_util.tree_map(lambda y, dy: y + h * dy, body, k)
 
-    k1 = _derivative(body, omega_start, airframe)
-    k2 = _derivative(shifted(k1, 0.5 * dt), omega_half, airframe)
-    k3 = _derivative(shifted(k2, 0.5 * dt), omega_half, airframe)
-    k4 = _derivative(shifted(k3, dt), omega_end, airframe)
+    k1 = _derivative(body, omega_start, airframe, wind)
+    k2 = _derivative(shifted(k1, 0.5 * dt), omega_half, airframe, wind)
+    k3 = _derivative(shifted(k2, 0.5 * dt), omega_half, airframe, wind)
+    k4 = _derivative(shifted(k3, dt), omega_end, airframe, wind)
     new = jax.tree_util.tree_map(
         lambda y, a, b, c, d: y + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d), body, k1, k2, k3, k4
     )
@@ -356,9 +463,18 @@ class Quadrotor:
         self.airframe = airframe
         self._step = jax.jit(step)
 
-    def step(self, state: QuadState, command: np.ndarray, dt: float) -> QuadState:
-        """Advance ``dt`` seconds holding the rotor-speed command (rad/s), in float64."""
+    def step(
+        self,
+        state: QuadState,
+        command: np.ndarray,
+        dt: float,
+        wind: np.ndarray | None = None,
+    ) -> QuadState:
+        """Advance ``dt`` seconds holding the rotor-speed command (rad/s), in float64; with
+        ``wind`` (air velocity, world frame, m/s) the aerodynamic forces act."""
         with jax.enable_x64(True):
             state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in state))
-            new = self._step(state, jnp.asarray(command, dtype=jnp.float64), dt, self.airframe)
+            air = None if wind is None else jnp.asarray(wind, dtype=jnp.float64)
+            command = jnp.asarray(command, dtype=jnp.float64)
+            new = self._step(state, command, dt, self.airframe, air)
             return QuadState(*(np.asarray(x) for x in new))
