@@ -13,6 +13,15 @@ gyroscopic torque computed from the measured rotor speeds, is cancelled. Gains a
 mass and inertia (units 1/s² and 1/s), so one set suits airframes of different size. The mixer
 inverts the allocation matrix of :mod:`uavnav.flight.quadrotor` and saturates each rotor. The
 feedback acceleration is capped in norm (sat), which keeps large errors from saturating rotors.
+
+Integral action on position holds a steady disturbance (wind through drag, a heavier vehicle than
+the model): a_cmd gains −k_i ∫e_x dt, the integral being advanced after each command with the
+control period. Anti-windup, three ways: the integral stops while the proportional-derivative
+feedback is at its cap; the error is clipped to ± ``integral_error_band`` per axis before it is
+integrated (a large transient, e.g. a start 0.4 m off the reference, winds it up no faster than a
+steady offset of that size); and |k_i ∫e_x| is clamped per axis to
+``max_integral_acceleration``. With k_i = 0 the law is the one above, bit for bit. Gains and
+the measurements behind them: :class:`ControllerGains` and docs/flight-disturbances.md.
 """
 
 from __future__ import annotations
@@ -38,6 +47,12 @@ from uavnav.trajectory.flat import FlatOutput
 Vec3 = tuple[float, float, float]
 
 
+#: k_i of every axis by default (1/s³); with k_v = 12, k_x = 36 the loop s³ + k_v s² + k_x s + k_i
+#: is stable for k_i < k_v·k_x = 432; 36 puts its poles at −8.1 and −1.95 ± 0.81j (damped). Chosen
+#: under the Goal condition of docs/flight-disturbances.md.
+INTEGRAL_GAIN = 36.0
+
+
 @dataclass(frozen=True)
 class ControllerGains:
     """Gains of the SE(3) controller, per unit mass (position) and per unit inertia (attitude).
@@ -56,6 +71,16 @@ class ControllerGains:
     """k_R (1/s²): angular acceleration per unit of attitude error (roll, pitch, yaw)."""
     rate: Vec3 = (60.0, 60.0, 25.0)
     """k_Ω (1/s): angular acceleration per rad/s of body-rate error (roll, pitch, yaw)."""
+    integral: Vec3 = (INTEGRAL_GAIN, INTEGRAL_GAIN, INTEGRAL_GAIN)
+    """k_i (1/s³): acceleration commanded per metre·second of integrated position error, per axis;
+    0 turns the integral off. Chosen by measurement (docs/flight-disturbances.md)."""
+    max_integral_acceleration: float = 5.0
+    """Anti-windup clamp of |k_i ∫e_x| per axis (m/s², about half a g: enough for a vehicle 50 %
+    heavier than the model); assumed."""
+    integral_error_band: float = 0.05
+    """Anti-windup: the position error is clipped to ± this per axis before it is integrated
+    (m), so a large transient (a start off the reference) winds the integral up no faster than a
+    steady offset of this size would; assumed, from the perturbed-start test."""
     max_feedback_acceleration: float = 15.0
     """Cap on |k_x e_x + k_v e_v| (m/s², about 1.5 g): far from the reference (a start at rest, a
     gust) the feedback asks for a bounded tilt instead of saturating the rotors; assumed."""
@@ -73,6 +98,18 @@ class ControllerGains:
             if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
                 raise ConfigError(f"gains.{name} must be 3 positive numbers, got {value!r}")
             object.__setattr__(self, name, tuple(float(v) for v in arr))
+        if not (
+            isinstance(self.integral, jax.Array)
+            or any(isinstance(v, jax.Array) for v in self.integral)
+        ):
+            arr = np.asarray(self.integral, dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+                raise ConfigError(f"gains.integral must be 3 numbers ≥ 0, got {self.integral!r}")
+            object.__setattr__(self, "integral", tuple(float(v) for v in arr))
+        for name, unit in (("max_integral_acceleration", "m/s²"), ("integral_error_band", "m")):
+            value = getattr(self, name)
+            if isinstance(value, (int, float)) and not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"gains.{name} must be a positive number ({unit}), got {value!r}")
         cap = self.max_feedback_acceleration
         if isinstance(cap, (int, float)) and not (np.isfinite(cap) and cap > 0):
             raise ConfigError(
@@ -82,7 +119,16 @@ class ControllerGains:
 
 jax.tree_util.register_dataclass(
     ControllerGains,
-    data_fields=["position", "velocity", "attitude", "rate", "max_feedback_acceleration"],
+    data_fields=[
+        "position",
+        "velocity",
+        "attitude",
+        "rate",
+        "integral",
+        "max_integral_acceleration",
+        "integral_error_band",
+        "max_feedback_acceleration",
+    ],
     meta_fields=["feedforward", "cancel_gyroscopic"],
 )
 
@@ -127,20 +173,47 @@ def _hat(v: jnp.ndarray) -> jnp.ndarray:
     )
 
 
+def _pd_feedback(state: QuadState, flat: FlatOutput, gains: ControllerGains) -> jnp.ndarray:
+    kx, kv = jnp.asarray(gains.position), jnp.asarray(gains.velocity)
+    return -kx * (state.position - flat.position) - kv * (state.velocity - flat.velocity)
+
+
+def integrate_position_error(
+    integral: jnp.ndarray,
+    state: QuadState,
+    flat: FlatOutput,
+    gains: ControllerGains,
+    dt: float | jnp.ndarray,
+) -> jnp.ndarray:
+    """∫e_x dt (m·s, (3,)) after one more control period ``dt`` (s), with the anti-windup of the
+    module docstring: frozen while the feedback is capped, |k_i ∫e_x| ≤ the clamp per axis."""
+    capped = jnp.linalg.norm(_pd_feedback(state, flat, gains)) > gains.max_feedback_acceleration
+    ki = jnp.asarray(gains.integral)
+    limit = gains.max_integral_acceleration / jnp.maximum(ki, 1e-12)
+    band = gains.integral_error_band
+    error = jnp.clip(state.position - flat.position, -band, band)
+    advanced = jnp.clip(integral + error * dt, -limit, limit)
+    return jnp.where(capped, integral, advanced)
+
+
 def se3_command(
-    state: QuadState, flat: FlatOutput, airframe: Airframe, gains: ControllerGains
+    state: QuadState,
+    flat: FlatOutput,
+    airframe: Airframe,
+    gains: ControllerGains,
+    integral: jnp.ndarray | None = None,
 ) -> ControlCommand:
-    """One control update for a single state (unbatched) tracking one flat output."""
+    """One control update for a single state (unbatched) tracking one flat output; ``integral``
+    is ∫e_x dt (m·s) of :func:`integrate_position_error` (None: no integral action)."""
     g = airframe.gravity
     rot = rotation_matrix(state.attitude)
-    kx, kv = jnp.asarray(gains.position), jnp.asarray(gains.velocity)
-    e_x = state.position - flat.position
-    e_v = state.velocity - flat.velocity
-    feedback = -kx * e_x - kv * e_v
+    feedback = _pd_feedback(state, flat, gains)
     norm = jnp.linalg.norm(feedback)
     cap = gains.max_feedback_acceleration
     feedback = feedback * jnp.minimum(1.0, cap / jnp.maximum(norm, 1e-12))
     a_cmd = feedback + flat.acceleration
+    if integral is not None:
+        a_cmd = a_cmd - jnp.asarray(gains.integral) * integral
     a_cmd = a_cmd.at[2].add(g)
     thrust = airframe.mass * jnp.dot(a_cmd, rot[:, 2])
     rot_d = rotation_from_thrust_and_yaw(a_cmd, flat.yaw)
@@ -166,12 +239,22 @@ def se3_command(
 
 class SE3Controller:
     """RotorPy's *controller* role over the pure :func:`se3_command`:
-    ``update(t, state, flat) -> ControlCommand``."""
+    ``update(t, state, flat) -> ControlCommand``, called once per control period ``dt`` (s); it
+    keeps the position integral between calls (:meth:`reset` clears it)."""
 
-    def __init__(self, airframe: Airframe = OS4, gains: ControllerGains | None = None) -> None:
+    def __init__(
+        self, airframe: Airframe = OS4, gains: ControllerGains | None = None, dt: float = 0.01
+    ) -> None:
         self.airframe = airframe
         self.gains = gains or ControllerGains()
+        self.dt = dt
         self._update = jax.jit(se3_command)
+        self._integrate = jax.jit(integrate_position_error)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the integrated position error."""
+        self.integral = np.zeros(3)
 
     def update(self, t: float, state: QuadState, flat: FlatOutput) -> ControlCommand:
         """Command for ``state`` at time ``t`` (s) tracking ``flat`` (the reference at ``t``)."""
@@ -179,5 +262,7 @@ class SE3Controller:
         with jax.enable_x64(True):
             flat = FlatOutput(*(jnp.asarray(x, dtype=jnp.float64) for x in flat))
             state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in state))
-            command = self._update(state, flat, self.airframe, self.gains)
+            integral = jnp.asarray(self.integral, dtype=jnp.float64)
+            command = self._update(state, flat, self.airframe, self.gains, integral)
+            self.integral = np.asarray(self._integrate(integral, state, flat, self.gains, self.dt))
             return ControlCommand(*(np.asarray(x) for x in command))

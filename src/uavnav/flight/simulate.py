@@ -6,6 +6,12 @@ controller (zero-order hold of its rotor-speed command over a control period) an
 (``substeps`` integration steps per control period) in float64. The scan runs over fixed-size
 chunks of control steps, carrying the state from chunk to chunk, so flights of any length reuse
 one compiled loop.
+
+With a :class:`~uavnav.flight.disturbance.DisturbanceConfig` the flown vehicle may differ from the
+controller's model (mass, inertia, motor lag), the air moves (steady wind + gusts, through drag)
+and the controller sees noisy position and velocity; the seeded wind and noise sequences are drawn
+before the scan and held over each control period. :func:`simulate_trials` flies several seeds at
+once (``vmap`` over the sequences).
 """
 
 from __future__ import annotations
@@ -18,7 +24,18 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError, TrajectoryError
-from uavnav.flight.controller import ControllerGains, mix, se3_command
+from uavnav.flight.controller import (
+    ControllerGains,
+    integrate_position_error,
+    mix,
+    se3_command,
+)
+from uavnav.flight.disturbance import (
+    DisturbanceConfig,
+    DisturbanceSequence,
+    draw_sequence,
+    flown_airframe,
+)
 from uavnav.flight.flatness import flat_to_state
 from uavnav.flight.quadrotor import OS4, Airframe, QuadState, quaternion_from_matrix, step
 from uavnav.trajectory.flat import FlatOutput, Reference
@@ -39,7 +56,11 @@ class FlightResult(NamedTuple):
     commands: np.ndarray
     """(N, 4) rotor speeds commanded over [t_k, t_k+1) (rad/s)."""
     airframe: Airframe
-    """The airframe that flew."""
+    """The controller's model of the airframe."""
+    vehicle: Airframe | None = None
+    """The airframe that flew when it differs from the model (a disturbed flight), else None."""
+    wind: np.ndarray | None = None
+    """(N, 3) velocity of the air over [t_k, t_k+1) (m/s) when drag was on, else None."""
 
 
 def _flat_at(reference: Reference, times: np.ndarray) -> FlatOutput:
@@ -78,43 +99,68 @@ def reference_state(reference: Reference, airframe: Airframe, t: float = 0.0) ->
         return QuadState(*(np.asarray(x) for x in state))
 
 
-@partial(jax.jit, static_argnames=("substeps",))
+class _Carry(NamedTuple):
+    vehicle: QuadState
+    integral: jnp.ndarray
+    """∫e_x dt of the controller (m·s)."""
+
+
+@partial(jax.jit, static_argnames=("substeps", "aero"))
 def _fly(
-    initial: QuadState,
+    initial: _Carry,
     flats: FlatOutput,
-    airframe: Airframe,
+    model: Airframe,
+    vehicle: Airframe,
     gains: ControllerGains,
     dt: jnp.ndarray,
+    disturbances: DisturbanceSequence,
     substeps: int,
-) -> tuple[QuadState, jnp.ndarray]:
+    aero: bool,
+) -> tuple[_Carry, tuple[QuadState, jnp.ndarray]]:
     h = dt / substeps
 
-    def control_period(state: QuadState, flat: FlatOutput) -> tuple[QuadState, tuple]:
-        command = se3_command(state, flat, airframe, gains).rotor_speeds
-        state = jax.lax.fori_loop(0, substeps, lambda _, s: step(s, command, h, airframe), state)
-        return state, (state, command)
+    def control_period(carry: _Carry, inputs: tuple) -> tuple[_Carry, tuple]:
+        flat, seen = inputs
+        state = carry.vehicle
+        measured = state._replace(
+            position=state.position + seen.position_noise,
+            velocity=state.velocity + seen.velocity_noise,
+        )
+        command = se3_command(measured, flat, model, gains, carry.integral).rotor_speeds
+        integral = integrate_position_error(carry.integral, measured, flat, gains, dt)
+        wind = seen.wind if aero else None
+        state = jax.lax.fori_loop(
+            0, substeps, lambda _, s: step(s, command, h, vehicle, wind), state
+        )
+        return _Carry(state, integral), (state, command)
 
-    _, (states, commands) = jax.lax.scan(control_period, initial, flats)
-    return states, commands
+    last, (states, commands) = jax.lax.scan(control_period, initial, (flats, disturbances))
+    return last, (states, commands)
+
+
+@partial(jax.jit, static_argnames=("substeps", "aero"))
+def _fly_batch(
+    initial: _Carry,
+    flats: FlatOutput,
+    model: Airframe,
+    vehicle: Airframe,
+    gains: ControllerGains,
+    dt: jnp.ndarray,
+    disturbances: DisturbanceSequence,
+    substeps: int,
+    aero: bool,
+) -> tuple[_Carry, tuple[QuadState, jnp.ndarray]]:
+    def one(carry: _Carry, seen: DisturbanceSequence) -> tuple:
+        return _fly(carry, flats, model, vehicle, gains, dt, seen, substeps, aero)
+
+    return jax.vmap(one)(initial, disturbances)
 
 
 #: Control steps per compiled scan; a flight runs ceil(N / CHUNK) of them.
 CHUNK = 512
 
 
-def simulate(
-    reference: Reference,
-    airframe: Airframe = OS4,
-    gains: ControllerGains | None = None,
-    dt: float = 0.01,
-    *,
-    substeps: int = 1,
-    initial_state: QuadState | None = None,
-    hold: float = 0.0,
-) -> FlightResult:
-    """Fly ``reference`` from ``initial_state`` (default: exactly on the reference at t = 0) for
-    its duration plus ``hold`` seconds, the controller running every ``dt`` seconds."""
-    gains = gains or ControllerGains()
+def _steps(reference: Reference, dt: float, substeps: int, hold: float) -> int:
     if not np.isfinite(dt) or dt <= 0:
         raise ConfigError(f"dt must be a positive number of seconds, got {dt!r}")
     if int(substeps) != substeps or substeps < 1:
@@ -130,37 +176,142 @@ def simulate(
             f"the flight needs {n:,} control steps of dt = {dt} s, more than {MAX_STEPS:,}; "
             "raise dt"
         )
+    return n
+
+
+def _run(
+    reference: Reference,
+    airframe: Airframe,
+    gains: ControllerGains,
+    dt: float,
+    substeps: int,
+    initial_state: QuadState | None,
+    hold: float,
+    disturbance: DisturbanceConfig,
+    seeds: list[int] | None,
+) -> list[FlightResult]:
+    """Fly one flight (``seeds`` None: the config's own seed, unbatched) or one per seed."""
+    n = _steps(reference, dt, substeps, hold)
+    vehicle = flown_airframe(airframe, disturbance)
     times = np.arange(n + 1) * dt
     flat = _flat_at(reference, times)
     pad = -n % CHUNK
     controls = FlatOutput(
         *(np.concatenate([x[:n], np.repeat(x[n - 1 : n], pad, axis=0)]) for x in flat)
     )
+    batch = [disturbance.seed] if seeds is None else list(seeds)
+    sequences = [draw_sequence(disturbance, n + pad, dt, seed) for seed in batch]
+    stacked = DisturbanceSequence(*(np.stack(x) for x in zip(*sequences, strict=True)))
     if initial_state is None:
         initial_state = reference_state(reference, airframe)
+    aero = bool(disturbance.drag)
     with jax.enable_x64(True):
         state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in initial_state))
-        chunks_states, chunks_commands = [QuadState(*(x[None] for x in state))], []
+        carry = _Carry(state, jnp.zeros(3))
+        if seeds is not None:
+            carry = jax.tree_util.tree_map(lambda x: jnp.repeat(x[None], len(batch), 0), carry)
+        axis = 0 if seeds is None else 1
+        chunks_states = [QuadState(*(jnp.expand_dims(x, axis) for x in carry.vehicle))]
+        chunks_commands = []
+        fly = _fly if seeds is None else _fly_batch
         for start in range(0, n + pad, CHUNK):
-            states, commands = _fly(
-                state,
-                FlatOutput(*(jnp.asarray(x[start : start + CHUNK]) for x in controls)),
+            window = slice(start, start + CHUNK)
+            seen = DisturbanceSequence(
+                *(jnp.asarray(x[0, window] if seeds is None else x[:, window]) for x in stacked)
+            )
+            carry, (states, commands) = fly(
+                carry,
+                FlatOutput(*(jnp.asarray(x[window]) for x in controls)),
                 airframe,
+                vehicle,
                 gains,
                 jnp.asarray(dt, dtype=jnp.float64),
+                seen,
                 int(substeps),
+                aero,
             )
-            state = QuadState(*(x[-1] for x in states))
             chunks_states.append(states)
             chunks_commands.append(commands)
         flown = QuadState(
             *(
-                np.concatenate([np.asarray(c) for c in field])[: n + 1]
+                np.concatenate([np.asarray(c) for c in field], axis=axis)
                 for field in zip(*chunks_states, strict=True)
             )
         )
-        commands = np.concatenate([np.asarray(c) for c in chunks_commands])[:n]
-    return FlightResult(times, flat.position, flown, commands, airframe)
+        commands = np.concatenate([np.asarray(c) for c in chunks_commands], axis=axis)
+    disturbed = vehicle if vehicle != airframe else None
+    results = []
+    for i in range(len(batch)):
+        pick = (lambda x: x[: n + 1]) if seeds is None else (lambda x, i=i: x[i, : n + 1])
+        results.append(
+            FlightResult(
+                times,
+                flat.position,
+                QuadState(*(pick(x) for x in flown)),
+                commands[:n] if seeds is None else commands[i, :n],
+                airframe,
+                disturbed,
+                stacked.wind[i, :n] if aero else None,
+            )
+        )
+    return results
+
+
+def simulate(
+    reference: Reference,
+    airframe: Airframe = OS4,
+    gains: ControllerGains | None = None,
+    dt: float = 0.01,
+    *,
+    substeps: int = 1,
+    initial_state: QuadState | None = None,
+    hold: float = 0.0,
+    disturbance: DisturbanceConfig | None = None,
+) -> FlightResult:
+    """Fly ``reference`` from ``initial_state`` (default: exactly on the reference at t = 0) for
+    its duration plus ``hold`` seconds, the controller running every ``dt`` seconds, with the
+    controller's model ``airframe`` and the ``disturbance`` (default: none, the vehicle is the
+    model)."""
+    return _run(
+        reference,
+        airframe,
+        gains or ControllerGains(),
+        dt,
+        substeps,
+        initial_state,
+        hold,
+        disturbance or DisturbanceConfig(),
+        None,
+    )[0]
+
+
+def simulate_trials(
+    reference: Reference,
+    airframe: Airframe,
+    seeds: list[int],
+    gains: ControllerGains | None = None,
+    dt: float = 0.01,
+    *,
+    substeps: int = 1,
+    initial_state: QuadState | None = None,
+    hold: float = 0.0,
+    disturbance: DisturbanceConfig | None = None,
+) -> list[FlightResult]:
+    """One flight per seed of ``seeds`` (each its own draw of gusts and sensor noise), flown
+    together (``vmap``); flight i equals ``simulate`` with ``disturbance.seed = seeds[i]``."""
+    if not seeds:
+        raise ConfigError("simulate_trials needs at least one seed")
+    return _run(
+        reference,
+        airframe,
+        gains or ControllerGains(),
+        dt,
+        substeps,
+        initial_state,
+        hold,
+        disturbance or DisturbanceConfig(),
+        [int(s) for s in seeds],
+    )
 
 
 def tilt_deg(attitude: np.ndarray) -> np.ndarray:
