@@ -98,3 +98,34 @@ def test_limits_are_validated():
         FlightLimits(max_tilt_deg=95.0)
     with pytest.raises(ConfigError, match="thrust_margin"):
         FlightLimits(thrust_margin=0.0)
+
+
+class _YawWiggle:
+    """Hover at (0, 0, 1) while the heading swings as ψ(t) = sin(6t) (rad)."""
+
+    duration = 2.0
+
+    def flat(self, t):
+        t = np.asarray(t, dtype=float)
+        hover = Hover(position=(0.0, 0.0, 1.0)).flat(t)
+        return hover._replace(
+            yaw=np.sin(6 * t), yaw_rate=6 * np.cos(6 * t), yaw_acceleration=-36 * np.sin(6 * t)
+        )
+
+
+def test_rotor_saturation_is_checked_per_rotor_by_hand():
+    hover = feasibility(Hover(duration=1.0), OS4)
+    # each rotor carries m g / 4 out of b Ω_max²
+    fraction = 0.65 * 9.81 / 4 / (3.13e-5 * 450.0**2)
+    assert hover.peak_rotor_thrust_fraction == pytest.approx(fraction, rel=1e-9)
+    assert hover.feasible
+    # Yaw acceleration up to 36 rad/s² asks M_z = I_z·36 from the d-weighted rotor pairs: one pair
+    # at Ω² = m g / (4b) + I_z·36 / (4d), 1.02 of Ω_max², while the total thrust is only m g.
+    wiggle = feasibility(_YawWiggle(), OS4, FlightLimits(max_body_rate=50.0))
+    expected = (0.65 * 9.81 / (4 * 3.13e-5) + 1.3e-2 * 36 / (4 * 7.5e-7)) / 450.0**2
+    assert not wiggle and wiggle.active_limit == "rotor"
+    assert wiggle.peak_rotor_thrust_fraction == pytest.approx(expected, rel=1e-4)
+    assert wiggle.peak_thrust_n == pytest.approx(0.65 * 9.81)
+    # its peak is where |ψ̈| is largest: t = (π/2 + kπ)/6, the first at 0.262 s
+    assert min(abs(wiggle.peak_time_s - (math.pi / 2 + k * math.pi) / 6) for k in range(4)) < 6e-3
+    assert wiggle.peak_rotor in (1, 2, 3, 4) and wiggle.peak_segment is None

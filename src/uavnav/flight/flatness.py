@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError, TrajectoryError
-from uavnav.flight.quadrotor import Airframe
+from uavnav.flight.quadrotor import Airframe, allocation_matrix
 from uavnav.trajectory.flat import FlatOutput, Reference
 
 
@@ -113,7 +113,7 @@ class FlightLimits:
     """Largest body angular speed |ω| (rad/s); assumed."""
     thrust_margin: float = 0.8
     """Fraction of the airframe's maximum thrust 4·b·Ω_max² a reference may use, leaving the rest
-    to the feedback (assumed)."""
+    to the feedback, and of each rotor's b·Ω_max² (assumed)."""
     samples_per_second: float = 200.0
     """Sampling rate of the reference when checking it (Hz)."""
 
@@ -147,9 +147,19 @@ class FeasibilityReport(NamedTuple):
     """Largest |ω| (rad/s)."""
     body_rate_limit: float
     active_limit: str
-    """'thrust', 'tilt' or 'body_rate'."""
+    """'thrust', 'tilt', 'body_rate' or 'rotor'."""
     ratio: float
     """peak/limit of the active bound (≤ 1 when feasible)."""
+    peak_rotor_thrust_fraction: float = 0.0
+    """Largest thrust of one rotor as a fraction of its b·Ω_max² (the 'rotor' bound's limit is
+    thrust_margin); rotor forces from the flat thrust and torque J α + ω × Jω through the
+    allocation matrix (the rotors' gyroscopic torque left out)."""
+    peak_rotor: int = 0
+    """Which rotor (1–4) reaches that peak."""
+    peak_time_s: float = 0.0
+    """Time of the active bound's peak along the reference (s)."""
+    peak_segment: int | None = None
+    """Segment (0-based) holding that time, when the reference has segments."""
 
     def __bool__(self) -> bool:  # lets a report be used directly as a check's answer
         return self.feasible
@@ -177,10 +187,18 @@ def feasibility(
         thrust = np.asarray(fs.thrust)
         cos_tilt = np.clip(np.asarray(fs.rotation[..., 2, 2]), -1.0, 1.0)
         rates = np.linalg.norm(np.asarray(fs.body_rates), axis=-1)
+        rotor = np.asarray(rotor_thrust_fractions(fs, airframe))
+    series = {
+        "thrust": thrust,
+        "tilt": np.degrees(np.arccos(cos_tilt)),
+        "body_rate": rates,
+        "rotor": np.max(rotor, axis=-1),
+    }
     peaks = {
         "thrust": (float(np.max(thrust)), limits.thrust_margin * airframe.max_thrust),
-        "tilt": (float(np.degrees(np.max(np.arccos(cos_tilt)))), limits.max_tilt_deg),
+        "tilt": (float(np.max(series["tilt"])), limits.max_tilt_deg),
         "body_rate": (float(np.max(rates)), limits.max_body_rate),
+        "rotor": (float(np.max(rotor)), limits.thrust_margin),
     }
     if not all(np.isfinite(peak) for peak, _ in peaks.values()):
         raise TrajectoryError(
@@ -188,6 +206,12 @@ def feasibility(
         )
     ratios = {name: peak / limit for name, (peak, limit) in peaks.items()}
     active = max(ratios, key=ratios.__getitem__)
+    at = float(times[int(np.argmax(series[active]))])
+    breakpoints = getattr(getattr(reference, "position", None), "breakpoints", None)
+    segment = None
+    if breakpoints is not None:
+        inner = np.asarray(breakpoints, dtype=float)[1:-1]
+        segment = int(np.searchsorted(inner, at, side="right"))
     return FeasibilityReport(
         feasible=bool(ratios[active] <= 1.0),
         peak_thrust_n=peaks["thrust"][0],
@@ -198,4 +222,20 @@ def feasibility(
         body_rate_limit=peaks["body_rate"][1],
         active_limit=active,
         ratio=float(ratios[active]),
+        peak_rotor_thrust_fraction=peaks["rotor"][0],
+        peak_rotor=int(np.unravel_index(np.argmax(rotor), rotor.shape)[-1]) + 1,
+        peak_time_s=at,
+        peak_segment=segment,
     )
+
+
+def rotor_thrust_fractions(fs: FlatState, airframe: Airframe) -> jnp.ndarray:
+    """(..., 4) thrust b·Ω_i² of each rotor over its b·Ω_max², for the flat state ``fs``: the
+    allocation matrix inverted for the thrust and the torque J α + ω × Jω; a negative value
+    asks a rotor to push down."""
+    inertia = jnp.stack([airframe.inertia_x, airframe.inertia_y, airframe.inertia_z])
+    w = fs.body_rates
+    moment = inertia * fs.angular_acceleration + jnp.cross(w, inertia * w)
+    wrench = jnp.concatenate([fs.thrust[..., None], moment], axis=-1)
+    squared = jnp.einsum("ij,...j->...i", jnp.linalg.inv(allocation_matrix(airframe)), wrench)
+    return squared / airframe.rotor_speed_max**2
