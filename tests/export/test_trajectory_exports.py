@@ -162,3 +162,24 @@ def test_bad_waypoints_are_an_export_error():
         to_geodetic(np.array([[0, 0, 0], [np.nan, 0, 0]]), ORIGIN)
     with pytest.raises(ExportError, match=r"\(N ≥ 1, 3\)"):
         to_geodetic(np.zeros((2, 2)), ORIGIN)
+
+
+def test_crazyswarm_refuses_more_pieces_than_the_firmware_holds_and_splits_them(tmp_path):
+    from uavnav.export.crazyswarm import MAX_PIECES, write_crazyswarm_parts
+
+    assert MAX_PIECES == 4096 // (4 * 8 * 4 + 4)  # 31 poly4d pieces of 132 bytes in 4 KiB
+    rng = np.random.default_rng(0)
+    points = np.cumsum(rng.uniform(0.5, 1.0, size=(41, 3)), axis=0)
+    long = MinSnapTrajectory.through(points, np.ones(40))
+    with pytest.raises(ExportError, match=r"40 pieces.*at most 31"):
+        write_crazyswarm_csv(tmp_path / "cf.csv", long.position, long.yaw_spline)
+    assert not (tmp_path / "cf.csv").exists()
+    paths = write_crazyswarm_parts(tmp_path / "cf.csv", long.position, long.yaw_spline)
+    assert [p.name for p in paths] == ["cf_part1.csv", "cf_part2.csv"]
+    parts = [read_crazyswarm_csv(p)[0] for p in paths]
+    assert [p.n_segments for p in parts] == [31, 9]
+    np.testing.assert_allclose(parts[1].evaluate(np.array([0.0]))[0], points[31], atol=1e-9)
+    np.testing.assert_allclose(parts[1].evaluate(np.array([9.0]))[0], points[40], atol=1e-9)
+    short = MinSnapTrajectory.through(points[:6], np.ones(5))
+    written = write_crazyswarm_parts(tmp_path / "short.csv", short.position)
+    assert [p.name for p in written] == ["short.csv"]

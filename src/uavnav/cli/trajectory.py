@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 
 from uavnav.errors import TrajectoryError
-from uavnav.export.crazyswarm import MAX_DEGREE, write_crazyswarm_csv
+from uavnav.export.crazyswarm import MAX_DEGREE, MAX_PIECES, write_crazyswarm_csv
 from uavnav.export.csv import write_trajectory_csv
 from uavnav.export.qgc import GeoOrigin, write_qgc_plan, write_qgc_wpl
 from uavnav.trajectory.min_derivative import MinSnapTrajectory
@@ -53,6 +53,12 @@ def trajectory(
     if optimize:
         durations = optimize_durations(points, durations, total_fixed=True).durations
     traj = MinSnapTrajectory.through(points, durations, yaw=yaw.value)
+    if traj.position.degree <= MAX_DEGREE and traj.position.n_segments > MAX_PIECES:
+        raise TrajectoryError(
+            f"{traj.position.n_segments} segments: a Crazyflie holds at most {MAX_PIECES} pieces "
+            f"per uploaded trajectory (crazyswarm.csv); give at most {MAX_PIECES + 1} waypoints, "
+            "or fly them with `uavnav fly`, whose exports split into parts"
+        )
     written = [write_trajectory_csv(traj, out / "trajectory.csv", rate_hz=rate)]
     if traj.position.degree <= MAX_DEGREE:
         written.append(write_crazyswarm_csv(out / "crazyswarm.csv", traj.position, traj.yaw_spline))

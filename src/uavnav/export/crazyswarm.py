@@ -5,6 +5,11 @@ axis's coefficients in ascending powers of the segment's local time (seconds), e
 :class:`~uavnav.trajectory.polynomial.PiecewisePolynomial` stores them. The Crazyflie firmware
 evaluates pieces of degree 7 at most, so lower degrees are zero-padded and higher ones refused.
 Positions are metres in the world frame, yaw radians.
+
+The firmware also holds at most :data:`MAX_PIECES` pieces in its trajectory memory: a longer
+trajectory is refused by :func:`write_crazyswarm_csv` (naming its piece count), and
+:func:`write_crazyswarm_parts` splits it into consecutive files of at most that many pieces, each
+to be uploaded and started after the previous one ends.
 """
 
 from __future__ import annotations
@@ -21,6 +26,13 @@ from uavnav.trajectory.polynomial import PiecewisePolynomial
 
 #: Highest degree a Crazyswarm piece holds (8 coefficients per axis).
 MAX_DEGREE = 7
+
+#: Pieces one uploaded trajectory may have. Source: crazyflie-firmware,
+#: src/modules/interface/crtp_commander_high_level.h: ``TRAJECTORY_MEMORY_SIZE 4096`` ("4k allows us
+#: to store 31 poly4d pieces"); a ``struct poly4d`` (pptraj.h) is 4 × 8 float coefficients and a
+#: float duration, 132 bytes, and 4096 // 132 = 31. The memory is shared by all uploaded
+#: trajectories of one Crazyflie.
+MAX_PIECES = 31
 
 HEADER = ",".join(
     ["duration"] + [f"{axis}^{j}" for axis in ("x", "y", "z", "yaw") for j in range(MAX_DEGREE + 1)]
@@ -61,16 +73,51 @@ def crazyswarm_rows(
     )
 
 
+def _write_rows(path: str | os.PathLike[str], rows: np.ndarray) -> Path:
+    buffer = io.StringIO()
+    np.savetxt(buffer, rows, delimiter=",", fmt="%.17g", header=HEADER, comments="")
+    return write_text(path, buffer.getvalue())
+
+
 def write_crazyswarm_csv(
     path: str | os.PathLike[str],
     position: PiecewisePolynomial,
     yaw: PiecewisePolynomial | None = None,
 ) -> Path:
-    """Write the 33-column CSV atomically (full double precision); returns the path."""
+    """Write the 33-column CSV atomically (full double precision); returns the path. More than
+    :data:`MAX_PIECES` segments is refused (use :func:`write_crazyswarm_parts`)."""
     rows = crazyswarm_rows(position, yaw)
-    buffer = io.StringIO()
-    np.savetxt(buffer, rows, delimiter=",", fmt="%.17g", header=HEADER, comments="")
-    return write_text(path, buffer.getvalue())
+    if len(rows) > MAX_PIECES:
+        raise ExportError(
+            f"the trajectory has {len(rows)} pieces; a Crazyflie holds at most {MAX_PIECES} "
+            f"in its trajectory memory: split it into {-(-len(rows) // MAX_PIECES)} files "
+            "(write_crazyswarm_parts) or fly fewer waypoints"
+        )
+    return _write_rows(path, rows)
+
+
+def write_crazyswarm_parts(
+    path: str | os.PathLike[str],
+    position: PiecewisePolynomial,
+    yaw: PiecewisePolynomial | None = None,
+    max_pieces: int = MAX_PIECES,
+) -> list[Path]:
+    """``path`` itself when the trajectory fits in ``max_pieces`` pieces, else consecutive files
+    ``<stem>_part1.csv``, ``<stem>_part2.csv`` … of at most ``max_pieces`` pieces each (every
+    piece is in its own local time, so a part starts where the previous one ended)."""
+    if int(max_pieces) != max_pieces or not 1 <= max_pieces <= MAX_PIECES:
+        raise ExportError(f"max_pieces must be an integer in [1, {MAX_PIECES}], got {max_pieces}")
+    rows = crazyswarm_rows(position, yaw)
+    path = Path(path)
+    if len(rows) <= max_pieces:
+        return [_write_rows(path, rows)]
+    parts = range(0, len(rows), int(max_pieces))
+    return [
+        _write_rows(
+            path.with_name(f"{path.stem}_part{i + 1}{path.suffix}"), rows[s : s + max_pieces]
+        )
+        for i, s in enumerate(parts)
+    ]
 
 
 def read_crazyswarm_csv(
