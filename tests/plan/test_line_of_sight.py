@@ -143,3 +143,28 @@ def test_bad_input_names_what_was_expected():
         traversed_cells([0, 0, 0], [1, 2])
     with pytest.raises(PathError, match="finite"):
         line_of_sight(np.zeros((2, 2, 2), dtype=bool), [0, 0, np.nan], [1, 1, 1])
+
+
+def test_metric_clearance_of_a_segment_is_the_hand_worked_box_distance():
+    from uavnav.plan.line_of_sight import line_of_sight_m, segment_clearance_m
+
+    occ = np.zeros((6, 6, 6), dtype=bool)
+    occ[2, 2, 2] = True  # with 0.5 m cells from origin (1, 0, 0): the box [2, 2.5]×[1, 1.5]²
+    cell, origin = (0.5, 0.5, 0.5), (1.0, 0.0, 0.0)
+    # passes the box's +x face 0.3 m away, parallel to y
+    a, b = np.array([2.8, 0.6, 1.25]), np.array([2.8, 2.2, 1.25])
+    args = (occ, cell, origin)
+    assert segment_clearance_m(*args, a, b, boundary_is_obstacle=False) == pytest.approx(0.3)
+    # diagonal x + y = 4.8 past the edge x = 2.5, y = 1.5 (x + y = 4): 0.8/√2 at t = ½
+    c, d = np.array([3.3, 1.5, 1.25]), np.array([2.5, 2.3, 1.25])
+    assert segment_clearance_m(*args, c, d, boundary_is_obstacle=False) == pytest.approx(
+        0.4 * np.sqrt(2.0)
+    )
+    assert line_of_sight_m(*args, a, b, 0.29, boundary_is_obstacle=False)
+    assert not line_of_sight_m(*args, a, b, 0.31, boundary_is_obstacle=False)
+    # the grid's outside counts too: y from 0.6 is 0.6 m from the y = 0 wall, z 1.25 from the floor
+    assert line_of_sight_m(*args, a, b, 0.29)
+    through = np.array([1.5, 1.25, 1.25]), np.array([3.5, 1.25, 1.25])
+    assert segment_clearance_m(*args, *through) == 0.0
+    with pytest.raises(ConfigError, match="clearance_m"):
+        line_of_sight_m(*args, a, b, -0.1)

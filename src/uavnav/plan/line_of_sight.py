@@ -260,3 +260,109 @@ def line_of_sight(occupancy: np.ndarray, p0: object, p1: object, clearance: floa
     """Whether the segment p0→p1 (cell coordinates) stays in free cells at least ``clearance``
     from obstacles. For many queries on one grid, build a :class:`LineOfSight` once."""
     return LineOfSight(occupancy, clearance).visible(p0, p1)
+
+
+def _segment_box_gap(
+    a: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray, t: np.ndarray
+) -> np.ndarray:
+    """Squared distance from a + t·d to the boxes [lo, hi]; t broadcasts as (..., k)."""
+    p = a[..., None, :] + t[..., None] * d[..., None, :]
+    gap = np.maximum(np.maximum(lo[..., None, :] - p, 0.0), p - hi[..., None, :])
+    return np.sum(gap * gap, axis=-1)
+
+
+def segment_box_distance(
+    p0: np.ndarray, p1: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """Exact distance between segments p0→p1 and axis-aligned boxes [lo, hi] (all (n, 3), any
+    unit); 0 where a segment touches its box.
+
+    Along the segment the squared distance is a convex piecewise quadratic whose pieces end where
+    a coordinate crosses a face plane of the box; the minimum is the least of each piece's
+    stationary point clipped to the piece, so evaluating those (and the piece ends) is exact.
+    """
+    a, b = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    d = b - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = np.concatenate([(lo - a) / d, (hi - a) / d], axis=-1)
+    cross = np.where(np.isfinite(cross), np.clip(cross, 0.0, 1.0), 0.0)
+    ends = np.sort(np.concatenate([np.zeros((len(a), 1)), cross, np.ones((len(a), 1))], axis=1), 1)
+    t0, t1 = ends[:, :-1], ends[:, 1:]
+    mid = 0.5 * (t0 + t1)
+    p_mid = a[:, None, :] + mid[..., None] * d[:, None, :]
+    below, above = p_mid < lo[:, None, :], p_mid > hi[:, None, :]
+    # In a piece each axis is below (gap lo − p), inside (0) or above (gap p − hi) its slab:
+    # gap = c + t·s with s = ∓d, and the piece's quadratic Σ (c + t s)² is least at −Σcs/Σs².
+    c = np.where(
+        below, lo[:, None, :] - a[:, None, :], np.where(above, a[:, None, :] - hi[:, None, :], 0.0)
+    )
+    s = np.where(below, -d[:, None, :], np.where(above, d[:, None, :], 0.0))
+    num, den = np.sum(c * s, axis=-1), np.sum(s * s, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        star = np.where(den > 0, -num / den, t0)
+    candidates = np.concatenate([ends, np.clip(star, t0, t1)], axis=1)
+    return np.sqrt(np.min(_segment_box_gap(a, d, lo, hi, candidates), axis=1))
+
+
+def segment_clearance_m(
+    occupancy: np.ndarray,
+    cell_size: object,
+    origin: object,
+    p0: object,
+    p1: object,
+    reach_m: float = math.inf,
+    boundary_is_obstacle: bool = True,
+) -> float:
+    """Exact distance (m) from the metric segment p0→p1 to the nearest obstacle cell (a box of
+    ``cell_size`` m from ``origin``) and, with ``boundary_is_obstacle``, to the outside of the
+    grid (negative when an end lies outside). Only obstacles within ``reach_m`` of the segment's
+    bounding box are measured; the answer is then min(distance, reach) for a finite reach."""
+    occ = as_occupancy(occupancy)
+    cell = np.broadcast_to(np.asarray(cell_size, dtype=float), (3,))
+    base = np.broadcast_to(np.asarray(origin, dtype=float), (3,))
+    a, b = np.asarray(p0, dtype=float).reshape(3), np.asarray(p1, dtype=float).reshape(3)
+    best = math.inf
+    if boundary_is_obstacle:
+        top = base + np.array(occ.shape) * cell
+        ends = np.stack([a, b])
+        best = float(np.min(np.minimum(ends - base, top - ends)))
+    low, high = np.minimum(a, b), np.maximum(a, b)
+    if math.isfinite(reach_m):
+        first = np.floor((low - reach_m - base) / cell).astype(np.int64)
+        last = np.floor((high + reach_m - base) / cell).astype(np.int64)
+        first, last = np.maximum(first, 0), np.minimum(last, np.array(occ.shape) - 1)
+        if np.any(last < first):
+            return min(best, reach_m)
+        window = occ[first[0] : last[0] + 1, first[1] : last[1] + 1, first[2] : last[2] + 1]
+        cells = np.argwhere(window) + first
+    else:
+        cells = np.argwhere(occ)
+    if len(cells):
+        lo = base + cells * cell
+        n = len(cells)
+        gap = segment_box_distance(np.tile(a, (n, 1)), np.tile(b, (n, 1)), lo, lo + cell)
+        best = min(best, float(np.min(gap)))
+    return min(best, reach_m)
+
+
+def line_of_sight_m(
+    occupancy: np.ndarray,
+    cell_size: object,
+    origin: object,
+    p0: object,
+    p1: object,
+    clearance_m: float,
+    boundary_is_obstacle: bool = True,
+) -> bool:
+    """Whether the metric segment p0→p1 keeps at least ``clearance_m`` metres from every obstacle
+    cell (and, with ``boundary_is_obstacle``, from the grid's outside): exact box distances, not
+    a cell inflation, so rectangular cells and clearances below a cell are measured as they are."""
+    clearance_m = float(clearance_m)
+    if not (math.isfinite(clearance_m) and clearance_m >= 0):
+        raise ConfigError(f"clearance_m must be a finite number of metres ≥ 0, got {clearance_m!r}")
+    reach = clearance_m + 1e-9
+    distance = segment_clearance_m(
+        occupancy, cell_size, origin, p0, p1, reach, boundary_is_obstacle
+    )
+    return bool(distance >= clearance_m and (clearance_m > 0 or distance > 0))
