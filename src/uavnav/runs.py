@@ -115,6 +115,8 @@ RUN_ENTRIES: dict[str, frozenset[str]] = {
             "top_view.png",
             "axes.png",
             "exports",
+            "monte_carlo.json",
+            "monte_carlo.png",
         }
     ),
 }
@@ -249,6 +251,7 @@ RUN_RECORDS = frozenset(
         "metrics.csv",
         "eval.json",
         "flight.json",
+        "monte_carlo.json",
         "references.json",
         "summary.json",
         "cells.yaml",

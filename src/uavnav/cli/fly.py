@@ -24,11 +24,23 @@ def fly(
     force: bool = typer.Option(
         False, "--force", help="Replace the flight in --out (only a folder a flight wrote)."
     ),
+    trials: int = typer.Option(
+        0,
+        "--trials",
+        min=0,
+        help="Also fly N seeded draws of the disturbance (seeds disturbance.seed …) per path: "
+        "DIR/monte_carlo.json and monte_carlo.png.",
+    ),
 ) -> None:
     """Prune, smooth (minimum snap), check and fly a path; write DIR/flight.json, figures and
     exports."""
     from uavnav.config import to_dict
-    from uavnav.flight.mission import FlightConfig, paths_from_eval, write_flight_folder
+    from uavnav.flight.mission import (
+        FlightConfig,
+        monte_carlo,
+        paths_from_eval,
+        write_flight_folder,
+    )
     from uavnav.flight.mission import fly as fly_one
     from uavnav.maps import load_map
 
@@ -53,15 +65,36 @@ def fly(
         grid=grid,
         resumable=False,
     )
-    flights = []
+    flights, runs = [], []
     for label, seed, cells in jobs:
         flight = fly_one(grid, cells, settings, label=label, seed=seed)
         flights.append(flight)
         r = flight.record
+        name = f"{label}{'' if seed is None else f' seed {seed}'}"
+        closest = "n/a" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.3f} m"
+        mark = " BELOW CLEARANCE" if r["below_clearance"] else ""
+        mark = " COLLISION" if r["collision"] else mark
         typer.echo(
-            f"{label}{'' if seed is None else f' seed {seed}'}: {r['duration_s']:.2f} s, "
+            f"{name}: {r['duration_s']:.2f} s, "
             f"{r['flown_length_m']:.2f} m flown, RMSE {100 * r['rmse_m']:.3f} cm, "
-            f"max {100 * r['max_error_m']:.3f} cm, active limit {r['active_limit']}"
+            f"max {100 * r['max_error_m']:.3f} cm, min clearance {closest} "
+            f"(configured {r['clearance_m']} m){mark}, active limit {r['active_limit']}"
         )
-    written = write_flight_folder(grid, flights, out, settings)
-    typer.echo(f"wrote {written} ({len(flights)} flight(s)), figures and exports/")
+        if trials:
+            mc = monte_carlo(grid, cells, settings, trials, label=label, seed=seed)
+            runs.append(mc)
+            typer.echo(
+                f"{name}: {mc['trials']} trials, "
+                f"collision rate {100 * mc['collision_rate']:.1f} %, "
+                f"below clearance {100 * mc['below_clearance_rate']:.1f} %, RMSE p50/p95 "
+                f"{100 * mc['rmse_m']['p50']:.2f}/{100 * mc['rmse_m']['p95']:.2f} cm, "
+                f"max error p95 {100 * mc['max_error_m']['p95']:.2f} cm, min clearance "
+                f"{_fmt_m(mc['min_clearance_m']['min'])}"
+            )
+    written = write_flight_folder(grid, flights, out, settings, runs)
+    extra = ", monte_carlo.json and .png" if runs else ""
+    typer.echo(f"wrote {written} ({len(flights)} flight(s)), figures{extra} and exports/")
+
+
+def _fmt_m(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3f} m"

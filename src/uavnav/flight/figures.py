@@ -124,3 +124,51 @@ def flight_figures(
         top_view(grid, records, folder / "top_view.png"),
         axes_tracking(records, folder / "axes.png"),
     ]
+
+
+def monte_carlo_figure(grid: GridMap, runs: Sequence[dict[str, Any]], path: str | Path) -> Path:
+    """Per Monte-Carlo run (one row each): every trial's flown track from above over the
+    obstacle footprint, and histograms of the tracking RMSE and of the min clearance (the
+    configured clearance dashed)."""
+    fig, axs = plt.subplots(len(runs), 3, figsize=(14, 4.5 * len(runs)), squeeze=False)
+    footprint = grid.occupancy.any(axis=2)
+    x0, y0 = grid.origin[0], grid.origin[1]
+    extent = (
+        x0,
+        x0 + footprint.shape[0] * grid.cell_size[0],
+        y0,
+        y0 + footprint.shape[1] * grid.cell_size[1],
+    )
+    for row, run in zip(axs, runs, strict=True):
+        top, rmse, clear = row
+        top.imshow(footprint.T, origin="lower", extent=extent, cmap="Greys", alpha=0.5, vmax=1.5)
+        for trial in run["per_trial"]:
+            xy = np.asarray(trial["flown_xy"])
+            color = "tab:red" if trial["collision"] else "tab:blue"
+            top.plot(xy[:, 0], xy[:, 1], lw=0.6, alpha=0.3, color=color)
+        ref = np.asarray(run["reference_xy"])
+        top.plot(ref[:, 0], ref[:, 1], "k--", lw=1.0, label="reference")
+        top.set_aspect("equal")
+        top.set_xlabel("x (m)")
+        top.set_ylabel("y (m)")
+        top.set_title(
+            f"{_name(run)}: {run['trials']} trials, "
+            f"collision rate {100 * run['collision_rate']:.0f} %"
+        )
+        top.legend(fontsize=7)
+        rmse.hist([100 * t["rmse_m"] for t in run["per_trial"]], bins=20, color="tab:blue")
+        rmse.set_xlabel("tracking RMSE (cm)")
+        rmse.set_ylabel("trials")
+        rmse.set_title(
+            f"RMSE p50 {100 * run['rmse_m']['p50']:.2f} cm, p95 {100 * run['rmse_m']['p95']:.2f} cm"
+        )
+        values = [
+            t["min_clearance_m"] for t in run["per_trial"] if t["min_clearance_m"] is not None
+        ]
+        clear.hist(values, bins=20, color="tab:green")
+        clear.axvline(run["clearance_m"], color="k", ls="--", label="configured clearance")
+        clear.set_xlabel("min clearance to an obstacle cell (m)")
+        clear.set_title(f"below clearance: {100 * run['below_clearance_rate']:.0f} % of trials")
+        clear.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, Path(path))

@@ -2,8 +2,11 @@
 
 grid path (cells) → line-of-sight pruning → metric waypoints → trapezoidal segment durations →
 minimum snap → clearance (midpoints inserted until the spline stays clear of obstacles) →
-feasibility (slowed down until thrust, tilt and body rates are within limits) → simulated flight
-→ the ``flight.json`` record of docs/run-folder.md.
+feasibility (slowed down until thrust, tilt, body rates and each rotor's thrust are within
+limits) → simulated flight, disturbed as ``FlightConfig.disturbance`` says → the ``flight.json``
+record of docs/run-folder.md, with the safety numbers: the flown samples' closest approach to any
+obstacle cell (``min_clearance_m``) against the configured clearance. :func:`monte_carlo` flies
+one trajectory under N seeded draws of the disturbance (``monte_carlo.json``).
 """
 
 from __future__ import annotations
@@ -20,14 +23,21 @@ import numpy as np
 from uavnav.errors import ConfigError
 from uavnav.export.qgc import GeoOrigin
 from uavnav.flight.controller import ControllerGains
-from uavnav.flight.flatness import FlightLimits, feasibility
+from uavnav.flight.disturbance import DisturbanceConfig, flown_airframe
+from uavnav.flight.flatness import FeasibilityReport, FlightLimits, feasibility
 from uavnav.flight.quadrotor import AIRFRAMES, airframe_by_name
-from uavnav.flight.simulate import FlightResult, flight_metrics, simulate
+from uavnav.flight.simulate import FlightResult, flight_metrics, simulate, simulate_trials
 from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
+from uavnav.plan.line_of_sight import line_of_sight_m
 from uavnav.plan.waypoints import as_cells, path_length, prune_waypoints
 from uavnav.trajectory.min_derivative import MinSnapTrajectory
-from uavnav.trajectory.safety import ClearanceMap, ensure_clear, stretch_until_feasible
+from uavnav.trajectory.safety import (
+    StretchResult,
+    ensure_clear,
+    obstacle_distance,
+    stretch_until_feasible,
+)
 from uavnav.trajectory.timing import trapezoidal_durations
 
 #: Sampling rate of ``t``, ``reference`` and ``flown`` in flight.json (docs/run-folder.md).
@@ -60,6 +70,8 @@ class FlightConfig:
     (PX4's simulation home, Zurich). Checked when the config is built, before any flight."""
     export_rate_hz: float = 100.0
     """Sampling rate of the exported trajectory CSV (Hz)."""
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    """Wind, gusts, drag, model error and sensor noise of the simulated flight (all off)."""
 
     def __post_init__(self) -> None:
         for name in ("v_max", "a_max", "dt", "export_rate_hz"):
@@ -74,6 +86,7 @@ class FlightConfig:
             raise ConfigError(
                 f"flight.airframe {self.airframe!r} is unknown; choose one of {sorted(AIRFRAMES)}"
             )
+        flown_airframe(AIRFRAMES[self.airframe], self.disturbance)  # drag known, vehicle valid
 
 
 class Flight(NamedTuple):
@@ -91,10 +104,10 @@ def _timing_limit(waypoints_m: np.ndarray, config: FlightConfig) -> str:
     return "v_max" if np.any(lengths >= config.v_max**2 / config.a_max) else "a_max"
 
 
-def _segment_clear(field: ClearanceMap, a: np.ndarray, b: np.ndarray, spacing: float) -> bool:
-    n = max(2, int(np.ceil(np.linalg.norm(b - a) / spacing)) + 1)
-    s = np.linspace(0.0, 1.0, n)[:, None]
-    return bool(np.all(field.is_safe(a + s * (b - a))))
+def _segment_clear(grid: GridMap, a: np.ndarray, b: np.ndarray, clearance_m: float) -> bool:
+    """The straight segment a→b (m) keeps ``clearance_m`` from obstacles and the map's outside:
+    exact box distances (the metric line-of-sight test), not samples along it."""
+    return line_of_sight_m(grid.occupancy, grid.cell_size, grid.origin, a, b, clearance_m)
 
 
 def clear_waypoints(grid: GridMap, path: np.ndarray, clearance_m: float) -> np.ndarray:
@@ -103,12 +116,11 @@ def clear_waypoints(grid: GridMap, path: np.ndarray, clearance_m: float) -> np.n
     Starts from the line-of-sight pruning of :mod:`uavnav.plan.waypoints`, whose segments may
     graze an obstacle's corner (its clearance is a cell inflation, none below one cell). Each
     such segment is replaced by the cells between its ends, re-pruned greedily against the metric
-    clearance; where the path has no cells in between (any-angle vertices), by the 6-connected
-    A* path joining the two ends. Steps between face-adjacent cell centres are always clear for
+    clearance (:func:`~uavnav.plan.line_of_sight.line_of_sight_m`, exact box distances); where
+    the path has no cells in between (any-angle vertices), by the 6-connected A* path joining
+    the two ends. Steps between face-adjacent cell centres are always clear for
     a clearance below half a cell, so this terminates.
     """
-    field = ClearanceMap(grid, clearance_m)
-    spacing = 0.05 * min(grid.cell_size)
     pruned = prune_waypoints(grid.occupancy, path)
     index = []
     k = 0
@@ -119,7 +131,7 @@ def clear_waypoints(grid: GridMap, path: np.ndarray, clearance_m: float) -> np.n
     out = [pruned[0]]
     for i, j in itertools.pairwise(index):
         a, b = path[i], path[j]
-        if _segment_clear(field, grid.to_metric(a), grid.to_metric(b), spacing):
+        if _segment_clear(grid, grid.to_metric(a), grid.to_metric(b), clearance_m):
             out.append(b)
             continue
         if j > i + 1:
@@ -131,7 +143,7 @@ def clear_waypoints(grid: GridMap, path: np.ndarray, clearance_m: float) -> np.n
             nxt = start + 1
             for cand in range(len(sub) - 1, start + 1, -1):
                 if _segment_clear(
-                    field, grid.to_metric(sub[start]), grid.to_metric(sub[cand]), spacing
+                    grid, grid.to_metric(sub[start]), grid.to_metric(sub[cand]), clearance_m
                 ):
                     nxt = cand
                     break
@@ -148,15 +160,20 @@ def _resample(times: np.ndarray, values: np.ndarray, rate_hz: float) -> tuple[np
     return t, np.stack([np.interp(t, times, values[:, i]) for i in range(3)], axis=-1)
 
 
-def fly(
-    grid: GridMap,
-    cells: object,
-    config: FlightConfig | None = None,
-    label: str = "path",
-    seed: int | None = None,
-) -> Flight:
-    """Turn the grid path ``cells`` (K, 3) into a trajectory, fly it, and describe the flight."""
-    config = config or FlightConfig()
+class Planned(NamedTuple):
+    """A grid path made into a clear, feasible trajectory (before any flight)."""
+
+    path: np.ndarray
+    waypoints_cells: np.ndarray
+    waypoints_m: np.ndarray
+    trajectory: MinSnapTrajectory
+    stretched: StretchResult
+    insertions: int
+    feasibility: FeasibilityReport
+
+
+def plan_trajectory(grid: GridMap, cells: object, config: FlightConfig) -> Planned:
+    """Prune, smooth, clear and slow the grid path ``cells`` (K, 3) into a trajectory."""
     half_cell = 0.5 * min(grid.cell_size)
     if config.clearance >= half_cell:
         raise ConfigError(
@@ -179,38 +196,195 @@ def fly(
 
     clear = ensure_clear(build, waypoints_m, grid, config.clearance)
     stretched = stretch_until_feasible(clear.trajectory.time_scaled, check)
-    trajectory = stretched.trajectory
-    result = simulate(trajectory, airframe, config.gains, config.dt, substeps=int(config.substeps))
+    report = feasibility(stretched.trajectory, airframe, config.limits)
+    return Planned(
+        path,
+        waypoints_cells,
+        waypoints_m,
+        stretched.trajectory,
+        stretched,
+        clear.insertions,
+        report,
+    )
+
+
+def safety_numbers(grid: GridMap, result: FlightResult, clearance_m: float) -> dict[str, Any]:
+    """Closest approach of every flown sample (at the control rate) to an obstacle cell, and
+    whether the flight came closer than ``clearance_m`` or hit something (a sample inside an
+    obstacle cell or outside the mapped volume)."""
+    flown = np.asarray(result.states.position)
+    distance = obstacle_distance(grid, flown)
+    closest = float(np.min(distance))
+    outside = bool(np.any(~grid.in_grid(grid.to_cell(flown))))
+    return {
+        "min_clearance_m": round(closest, 6) if math.isfinite(closest) else None,
+        "clearance_m": clearance_m,
+        "below_clearance": bool(closest < clearance_m) or outside,
+        "collision": bool(closest <= 0.0) or outside,
+    }
+
+
+def _record(
+    grid: GridMap,
+    planned: Planned,
+    result: FlightResult,
+    config: FlightConfig,
+    label: str,
+    seed: int | None,
+) -> dict[str, Any]:
     metrics = flight_metrics(result, grid.cell_size)
-    report = feasibility(trajectory, airframe, config.limits)
     t, reference = _resample(result.times, result.reference, RECORD_RATE_HZ)
     _, flown = _resample(result.times, np.asarray(result.states.position), RECORD_RATE_HZ)
+    stretched = planned.stretched
     active = stretched.active_bound if stretched.factor > 1.0 else None
-    record: dict[str, Any] = {
+    disturbance = config.disturbance
+    return {
         "label": label,
         "seed": seed,
-        "airframe": airframe.name,
-        "grid_path": path.tolist(),
-        "waypoints_cells": waypoints_cells.tolist(),
-        "waypoints_m": np.round(waypoints_m, 6).tolist(),
-        "planned_length_cells": round(path_length(waypoints_cells), 6),
-        "planned_length_m": round(path_length(waypoints_m), 6),
+        "airframe": result.airframe.name,
+        "grid_path": planned.path.tolist(),
+        "waypoints_cells": planned.waypoints_cells.tolist(),
+        "waypoints_m": np.round(planned.waypoints_m, 6).tolist(),
+        "planned_length_cells": round(path_length(planned.waypoints_cells), 6),
+        "planned_length_m": round(path_length(planned.waypoints_m), 6),
         "flown_length_m": round(metrics["flown_length_m"], 6),
         "duration_s": round(metrics["duration_s"], 6),
         "rmse_m": metrics["rmse_m"],
         "max_error_m": metrics["max_error_m"],
-        "snap_cost": float(trajectory.snap_cost()),
+        **safety_numbers(grid, result, config.clearance),
+        "disturbance": None
+        if not disturbance.active
+        else {"seed": disturbance.seed, **_changed(disturbance)},
+        "snap_cost": float(planned.trajectory.snap_cost()),
         "peak_thrust_n": round(metrics["peak_thrust_n"], 6),
         "peak_tilt_deg": round(metrics["peak_tilt_deg"], 6),
-        "reference_peak_body_rate": round(report.peak_body_rate, 6),
+        "reference_peak_body_rate": round(planned.feasibility.peak_body_rate, 6),
+        "reference_peak_rotor_thrust_fraction": round(
+            planned.feasibility.peak_rotor_thrust_fraction, 6
+        ),
         "time_scale": round(stretched.factor, 6),
-        "clearance_insertions": clear.insertions,
-        "active_limit": active or _timing_limit(waypoints_m, config),
+        "clearance_insertions": planned.insertions,
+        "active_limit": active or _timing_limit(planned.waypoints_m, config),
         "t": np.round(t, 6).tolist(),
         "reference": np.round(reference, 6).tolist(),
         "flown": np.round(flown, 6).tolist(),
     }
-    return Flight(record, trajectory, result)
+
+
+def _changed(disturbance: DisturbanceConfig) -> dict[str, Any]:
+    """The disturbance's fields that differ from the defaults (seed aside)."""
+    from uavnav.config import to_dict
+
+    default = to_dict(DisturbanceConfig())
+    return {k: v for k, v in to_dict(disturbance).items() if k != "seed" and v != default[k]}
+
+
+def fly(
+    grid: GridMap,
+    cells: object,
+    config: FlightConfig | None = None,
+    label: str = "path",
+    seed: int | None = None,
+) -> Flight:
+    """Turn the grid path ``cells`` (K, 3) into a trajectory, fly it, and describe the flight."""
+    config = config or FlightConfig()
+    planned = plan_trajectory(grid, cells, config)
+    airframe = airframe_by_name(config.airframe)
+    result = simulate(
+        planned.trajectory,
+        airframe,
+        config.gains,
+        config.dt,
+        substeps=int(config.substeps),
+        disturbance=config.disturbance,
+    )
+    return Flight(_record(grid, planned, result, config, label, seed), planned.trajectory, result)
+
+
+#: Most Monte-Carlo trials flown together in one vmapped batch (bounds the memory).
+TRIAL_BATCH = 50
+
+
+def monte_carlo(
+    grid: GridMap,
+    cells: object,
+    config: FlightConfig,
+    trials: int,
+    label: str = "path",
+    seed: int | None = None,
+) -> dict[str, Any]:
+    """Fly the trajectory of ``cells`` under ``trials`` draws of the disturbance (seeds
+    ``disturbance.seed`` … ``+ trials − 1``): collision rate, share below the clearance, p50/p95
+    of the RMSE and maximum error, and the min-clearance distribution, with every trial's
+    numbers and its flown track (top view at 10 Hz, for the figure)."""
+    if int(trials) != trials or trials < 1:
+        raise ConfigError(f"--trials must be a positive integer, got {trials!r}")
+    planned = plan_trajectory(grid, cells, config)
+    airframe = airframe_by_name(config.airframe)
+    first = config.disturbance.seed
+    seeds = list(range(first, first + int(trials)))
+    rows = []
+    for start in range(0, len(seeds), TRIAL_BATCH):
+        batch = seeds[start : start + TRIAL_BATCH]
+        results = simulate_trials(
+            planned.trajectory,
+            airframe,
+            batch,
+            config.gains,
+            config.dt,
+            substeps=int(config.substeps),
+            disturbance=config.disturbance,
+        )
+        for trial_seed, result in zip(batch, results, strict=True):
+            metrics = flight_metrics(result, grid.cell_size)
+            safety = safety_numbers(grid, result, config.clearance)
+            every = max(1, round(0.1 / config.dt))
+            rows.append(
+                {
+                    "seed": trial_seed,
+                    "rmse_m": metrics["rmse_m"],
+                    "max_error_m": metrics["max_error_m"],
+                    "min_clearance_m": safety["min_clearance_m"],
+                    "below_clearance": safety["below_clearance"],
+                    "collision": safety["collision"],
+                    "flown_xy": np.round(
+                        np.asarray(result.states.position)[::every, :2], 4
+                    ).tolist(),
+                }
+            )
+
+    def quantiles(key: str) -> dict[str, float | None]:
+        values = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
+        if values.size == 0:
+            return {"min": None, "p5": None, "p50": None, "p95": None, "max": None}
+        return {
+            name: float(np.quantile(values, q))
+            for name, q in (("min", 0.0), ("p5", 0.05), ("p50", 0.5), ("p95", 0.95), ("max", 1.0))
+        }
+
+    return {
+        "label": label,
+        "seed": seed,
+        "airframe": airframe.name,
+        "trials": len(rows),
+        "seeds": seeds,
+        "random": config.disturbance.random,
+        "disturbance": {"seed": first, **_changed(config.disturbance)},
+        "clearance_m": config.clearance,
+        "collision_rate": float(np.mean([r["collision"] for r in rows])),
+        "below_clearance_rate": float(np.mean([r["below_clearance"] for r in rows])),
+        "rmse_m": quantiles("rmse_m"),
+        "max_error_m": quantiles("max_error_m"),
+        "min_clearance_m": quantiles("min_clearance_m"),
+        "duration_s": round(float(planned.trajectory.duration), 6),
+        "reference_xy": np.round(
+            planned.trajectory.position.evaluate(
+                np.linspace(0.0, float(planned.trajectory.duration), 200)
+            )[:, :2],
+            4,
+        ).tolist(),
+        "per_trial": rows,
+    }
 
 
 def fly_path(
@@ -267,7 +441,7 @@ def _stem(record: dict[str, Any]) -> str:
 def write_exports(flight: Flight, folder: str | Path, config: FlightConfig) -> list[Path]:
     """Trajectory CSV, Crazyswarm polynomial CSV and QGroundControl missions (.plan, .waypoints)
     of one flight into ``folder``; the map's metric origin is put at the configured lat/lon/alt."""
-    from uavnav.export.crazyswarm import write_crazyswarm_csv
+    from uavnav.export.crazyswarm import write_crazyswarm_parts
     from uavnav.export.csv import write_trajectory_csv
     from uavnav.export.qgc import write_qgc_plan, write_qgc_wpl
 
@@ -278,17 +452,22 @@ def write_exports(flight: Flight, folder: str | Path, config: FlightConfig) -> l
     points = np.asarray(traj.waypoints, dtype=float)
     return [
         write_trajectory_csv(traj, folder / f"{stem}_trajectory.csv", config.export_rate_hz),
-        write_crazyswarm_csv(folder / f"{stem}_crazyswarm.csv", traj.position, traj.yaw_spline),
+        *write_crazyswarm_parts(folder / f"{stem}_crazyswarm.csv", traj.position, traj.yaw_spline),
         write_qgc_plan(folder / f"{stem}.plan", points, origin, cruise_speed=config.v_max),
         write_qgc_wpl(folder / f"{stem}.waypoints", points, origin),
     ]
 
 
 def write_flight_folder(
-    grid: GridMap, flights: list[Flight], folder: str | Path, config: FlightConfig
+    grid: GridMap,
+    flights: list[Flight],
+    folder: str | Path,
+    config: FlightConfig,
+    monte_carlo_runs: list[dict[str, Any]] | None = None,
 ) -> Path:
-    """``flight.json`` (atomically), the three figures and ``exports/`` of ``flights``."""
-    from uavnav.flight.figures import flight_figures
+    """``flight.json`` (atomically), the three figures and ``exports/`` of ``flights``; with
+    ``monte_carlo_runs``, ``monte_carlo.json`` (atomically) and ``monte_carlo.png`` too."""
+    from uavnav.flight.figures import flight_figures, monte_carlo_figure
     from uavnav.io import write_text
 
     folder = Path(folder)
@@ -297,4 +476,7 @@ def write_flight_folder(
     flight_figures(grid, records, folder)
     for flight in flights:
         write_exports(flight, folder / "exports", config)
+    if monte_carlo_runs:
+        write_text(folder / "monte_carlo.json", json.dumps(monte_carlo_runs) + "\n")
+        monte_carlo_figure(grid, monte_carlo_runs, folder / "monte_carlo.png")
     return path

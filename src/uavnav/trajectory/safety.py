@@ -88,6 +88,47 @@ class ClearanceMap:
         return safe
 
 
+def box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Euclidean distance from points (..., 3) to the axis-aligned boxes [lo, hi] (..., 3)
+    broadcast against them; 0 inside a box."""
+    gap = np.maximum(np.maximum(lo - points, 0.0), points - hi)
+    return np.sqrt(np.sum(gap * gap, axis=-1))
+
+
+def obstacle_distance(grid: GridMap, points: np.ndarray) -> np.ndarray:
+    """(n,) exact distance (m) from each metric point to the nearest obstacle cell, each cell a
+    box of ``grid.cell_size`` from ``grid.origin``; 0 inside an obstacle, inf on a map without
+    any. The map's boundary is not an obstacle here.
+
+    Exact, not sampled: a box is at least its centre's distance minus half its diagonal away and
+    at most its centre's distance, so only the boxes whose centres lie within (nearest centre +
+    half diagonal) can be nearest; those are found with a k-d tree and measured exactly.
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    occupied = np.argwhere(grid.occupancy)
+    if occupied.size == 0:
+        return np.full(len(points), np.inf)
+    cell = np.asarray(grid.cell_size, dtype=float)
+    lo = np.asarray(grid.origin, dtype=float) + occupied * cell
+    tree = cKDTree(lo + 0.5 * cell)
+    nearest, _ = tree.query(points)
+    reach = nearest + 0.5 * float(np.linalg.norm(cell)) + 1e-12
+    out = np.empty(len(points))
+    for start in range(0, len(points), 8192):
+        part = slice(start, start + 8192)
+        candidates = tree.query_ball_point(points[part], reach[part])
+        counts = np.fromiter((len(c) for c in candidates), dtype=np.int64, count=len(candidates))
+        which = np.concatenate([np.asarray(c, dtype=np.int64) for c in candidates])
+        owner = np.repeat(np.arange(len(candidates)), counts)
+        d = box_distance(points[part][owner], lo[which], lo[which] + cell)
+        best = np.full(len(candidates), np.inf)
+        np.minimum.at(best, owner, d)
+        out[part] = best
+    return out
+
+
 def sample_segments(
     position: PiecewisePolynomial, spacing: float, min_samples: int = 8
 ) -> tuple[np.ndarray, np.ndarray]:
