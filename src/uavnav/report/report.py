@@ -52,6 +52,38 @@ def learner_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _mm(value: float | None, scale: float = 1000.0, digits: int = 2) -> str:
+    return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
+def flight_table(summary: dict[str, Any]) -> list[str]:
+    """Is each flight safe to fly? Per learner and flown seed: min clearance to an obstacle
+    cell, tracking RMSE and max error; a flight closer than the configured clearance is marked."""
+    lines = [
+        "| learner | seed | min clearance, m | tracking RMSE, mm | max error, mm | safe? |",
+        "|---|---|---|---|---|---|",
+    ]
+    marked = 0
+    for name, e in summary["learners"].items():
+        for f in e.get("flight_safety", []):
+            if f["collision"]:
+                verdict, marked = "**COLLISION**", marked + 1
+            elif f["below_clearance"]:
+                verdict = f"**below clearance** ({f['clearance_m']} m)"
+                marked += 1
+            elif f["below_clearance"] is None:
+                verdict = "n/a (record predates min clearance)"
+            else:
+                verdict = "yes"
+            lines.append(
+                f"| {name} | {f['seed']} | {_mm(f['min_clearance_m'], 1.0, 3)} "
+                f"| {_mm(f['rmse_m'])} | {_mm(f['max_error_m'])} | {verdict} |"
+            )
+    if len(lines) == 2:
+        return ["No learner's greedy path was flown."]
+    return [*lines, "", f"{marked} flight(s) marked."]
+
+
 def learning_table(summary: dict[str, Any]) -> list[str]:
     """Learned or rule? The learning-free rule's own roll-outs beside each tie-break learner's
     agreement with it, its network alone (δ = 0) and its greedy success at each probed δ."""
@@ -242,6 +274,13 @@ def render_markdown(
         "the mean over seeds (the share of seeds whose greedy roll-out reached the goal).",
         "",
         *learner_table(summary),
+        "",
+        "## Is each flight safe to fly?",
+        "",
+        "Each greedy path flown as the run's flight config says (its disturbance included): "
+        "the flown samples' closest approach to any obstacle cell, and the tracking error.",
+        "",
+        *flight_table(summary),
         "",
         "## Learned or rule?",
         "",

@@ -41,6 +41,11 @@ DEFINITIONS: dict[str, str] = {
     "flown_length_cells": "length of the flown polyline (flight json `flown`, metres), "
     "measured in grid units: sum of |Δ((p − origin) / cell_size)|",
     "tracking_rmse_m": "flight json `rmse_m`, metres",
+    "tracking_max_error_m": "flight json `max_error_m`: the largest distance between flown and "
+    "reference position, metres",
+    "min_clearance_m": "flight json `min_clearance_m`: closest approach of the flown samples "
+    "(control rate) to any obstacle cell (a box), metres; `below_clearance` when under the "
+    "configured flight clearance (`clearance_m`) or outside the map",
     "rule_agreement": "share of a tie-break learner's greedy moves (at its own δ) that equal the "
     "learning-free rule's: step to the valid neighbour nearest the goal (eval.json "
     "`learning_vs_rule`)",
@@ -119,9 +124,30 @@ def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -
         "flown_length_cells": flown,
         "anyangle_length": anyangle.length,
         "tracking_rmse_m": _metric(flight_seeds, [f.rmse_m for f in flights], config),
+        "flight_safety": flight_safety(flights),
     }
     if learner.learning_vs_rule is not None:
         out.update(learning_vs_rule(run, learner, config))
+    return out
+
+
+def flight_safety(flights: list[Flight]) -> list[dict[str, Any]]:
+    """Per flown seed: RMSE, max error, min clearance, the configured clearance and the marks
+    (None where a flight record predates the field)."""
+    out = []
+    for f in flights:
+        rec = f.record
+        out.append(
+            {
+                "seed": f.seed,
+                "rmse_m": f.rmse_m,
+                "max_error_m": rec.get("max_error_m"),
+                "min_clearance_m": rec.get("min_clearance_m"),
+                "clearance_m": rec.get("clearance_m"),
+                "below_clearance": rec.get("below_clearance"),
+                "collision": rec.get("collision"),
+            }
+        )
     return out
 
 
