@@ -21,7 +21,11 @@ from uavnav.flight.references import Hover, SmoothStep
 from uavnav.flight.simulate import reference_state, simulate, simulate_trials
 from uavnav.trajectory.flat import FlatOutput
 
-PD_ONLY = ControllerGains(integral=(0.0, 0.0, 0.0))
+PD_ONLY = ControllerGains(integral=(0.0, 0.0, 0.0), observer_bandwidth=0.0)
+INTEGRAL = ControllerGains(integral=(36.0, 36.0, 36.0), observer_bandwidth=0.0)
+HOLDERS = pytest.mark.parametrize(
+    "holder", [ControllerGains(), INTEGRAL], ids=["observer", "integral"]
+)
 STEP = SmoothStep(start=(0.0, 0.0, 1.0), end=(1.0, 0.0, 1.0), duration=2.5)
 
 
@@ -56,7 +60,8 @@ def _hover_offset(gains: ControllerGains, disturbance: DisturbanceConfig, durati
     return result.states.position[-1] - np.array([0.0, 0.0, 1.0])
 
 
-def test_steady_wind_on_a_hover_blows_it_downwind_unless_integrated():
+@HOLDERS
+def test_steady_wind_on_a_hover_blows_it_downwind_unless_held(holder):
     wind = DisturbanceConfig(wind=3.0, wind_direction_deg=90.0, drag=True)  # toward +y
     offset = _hover_offset(PD_ONLY, wind, 8.0)
     # Level hover, air at −3 m/s along body y: rotor drag 4·Ω_h·k_d·3 plus frame drag c_Dy·3²,
@@ -66,17 +71,18 @@ def test_steady_wind_on_a_hover_blows_it_downwind_unless_integrated():
     expected = push / (f.mass * PD_ONLY.position[1])
     assert offset[1] == pytest.approx(expected, rel=0.05)
     assert abs(offset[0]) < 1e-3
-    held = _hover_offset(ControllerGains(), wind, 15.0)
+    held = _hover_offset(holder, wind, 15.0)
     assert np.linalg.norm(held) < 2e-3
 
 
-def test_mass_error_sags_by_the_hand_worked_offset_and_the_integral_removes_it():
+@HOLDERS
+def test_mass_error_sags_by_the_hand_worked_offset_and_is_held(holder):
     heavier = DisturbanceConfig(mass_error=0.2)
     offset = _hover_offset(PD_ONLY, heavier, 6.0)
     # thrust m(g − k_x e_z) must carry 1.2 m g: e_z = −0.2 g / k_x = −5.45 cm.
     assert offset[2] == pytest.approx(-0.2 * 9.81 / 36.0, rel=1e-4)
     assert np.allclose(offset[:2], 0.0, atol=1e-9)
-    assert abs(_hover_offset(ControllerGains(), heavier, 15.0)[2]) < 1e-3
+    assert abs(_hover_offset(holder, heavier, 15.0)[2]) < 1e-3
     result = simulate(Hover(duration=0.1), HUMMINGBIRD, disturbance=heavier)
     assert result.vehicle.mass == pytest.approx(0.6) and result.airframe.mass == 0.5
 
@@ -134,8 +140,20 @@ def test_bad_disturbances_are_refused_naming_the_key(override, key):
         load_config(FlightConfig, overrides=[override])
 
 
+def test_observer_estimates_the_weight_the_model_lacks():
+    """Hovering 20 % heavier, the unmodelled acceleration is −0.2·g/1.2 at the nominal thrust;
+    once held, the observer's estimate d̂ makes the nominal thrust m(g − d̂) carry 1.2·m·g."""
+    result = simulate(
+        Hover(duration=6.0), HUMMINGBIRD, disturbance=DisturbanceConfig(mass_error=0.2)
+    )
+    thrust = HUMMINGBIRD.thrust_factor * np.sum(result.commands[-1] ** 2)
+    assert thrust == pytest.approx(1.2 * 0.5 * 9.81, rel=1e-4)
+
+
 def test_gains_of_the_integral_are_validated():
     with pytest.raises(ConfigError, match=r"gains\.integral"):
         ControllerGains(integral=(1.0, -1.0, 0.0))
     with pytest.raises(ConfigError, match=r"gains\.integral_error_band"):
         ControllerGains(integral_error_band=0.0)
+    with pytest.raises(ConfigError, match=r"gains\.observer_bandwidth"):
+        ControllerGains(observer_bandwidth=-1.0)

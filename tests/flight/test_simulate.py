@@ -61,29 +61,33 @@ def test_circle_tilt_is_atan_v2_over_rg_and_error_vanishes():
     np.testing.assert_allclose(tilt_deg(on_ref.states.attitude), expected, atol=1e-5)
     assert _errors(on_ref).max() < 1e-6
     # Started at rest on the circle's first point, the error of the PD law decays to a small
-    # steady value within 3 s; the integral (slowest poles −1.09 ± 3.67j) takes longer.
+    # steady value within 3 s, and so does the default law with its disturbance observer.
     start = hover_state(OS4, circle.flat(0.0).position)
-    from_rest = simulate(circle, OS4, ControllerGains(integral=(0, 0, 0)), initial_state=start)
+    pd_only = ControllerGains(integral=(0, 0, 0), observer_bandwidth=0.0)
+    from_rest = simulate(circle, OS4, pd_only, initial_state=start)
     e = _errors(from_rest)
     assert e.max() > 0.05
     assert e[from_rest.times > 3.0].max() < 1e-4
-    with_integral = _errors(simulate(circle, OS4, initial_state=start))
-    assert with_integral[from_rest.times > 3.0].max() < 1e-2
+    observed = _errors(simulate(circle, OS4, initial_state=start))
+    assert observed[from_rest.times > 3.0].max() < 1e-3
 
 
 def test_perturbed_start_converges_on_hummingbird():
     start = reference_state(STEP, HUMMINGBIRD)
     start = start._replace(position=start.position + np.array([0.3, -0.2, 0.1]))
-    pd_only = ControllerGains(integral=(0, 0, 0))
+    pd_only = ControllerGains(integral=(0, 0, 0), observer_bandwidth=0.0)
     result = simulate(STEP, HUMMINGBIRD, pd_only, initial_state=start, hold=2.5)
     e = _errors(result)
     assert e[0] == pytest.approx(math.sqrt(0.14))
     assert e[-1] < 1e-4
-    # The integral's anti-windup (error band, freeze at the cap) keeps the 0.37 m start from
-    # winding it up: an excursion at most 10 % above the PD law's, settled within 1 mm.
-    with_integral = _errors(simulate(STEP, HUMMINGBIRD, initial_state=start, hold=2.5))
-    assert with_integral.max() < 1.1 * e.max()
-    assert with_integral[-1] < 1e-3
+    # Neither the observer (default) nor the integral's anti-windup (error band, freeze at the
+    # cap) lets the 0.37 m start wind them up: an excursion at most 10 % above the PD law's,
+    # settled within 1 mm.
+    integral = ControllerGains(integral=(36.0, 36.0, 36.0), observer_bandwidth=0.0)
+    for gains in (ControllerGains(), integral):
+        held = _errors(simulate(STEP, HUMMINGBIRD, gains, initial_state=start, hold=2.5))
+        assert held.max() < 1.1 * e.max()
+        assert held[-1] < 1e-3
 
 
 def test_scan_matches_a_plain_loop_of_controller_and_vehicle():

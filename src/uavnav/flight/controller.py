@@ -14,14 +14,26 @@ mass and inertia (units 1/s² and 1/s), so one set suits airframes of different 
 inverts the allocation matrix of :mod:`uavnav.flight.quadrotor` and saturates each rotor. The
 feedback acceleration is capped in norm (sat), which keeps large errors from saturating rotors.
 
-Integral action on position holds a steady disturbance (wind through drag, a heavier vehicle than
-the model): a_cmd gains −k_i ∫e_x dt, the integral being advanced after each command with the
-control period. Anti-windup, three ways: the integral stops while the proportional-derivative
-feedback is at its cap; the error is clipped to ± ``integral_error_band`` per axis before it is
-integrated (a large transient, e.g. a start 0.4 m off the reference, winds it up no faster than a
-steady offset of that size); and |k_i ∫e_x| is clamped per axis to
-``max_integral_acceleration``. With k_i = 0 the law is the one above, bit for bit. Gains and
-the measurements behind them: :class:`ControllerGains` and docs/flight-disturbances.md.
+A disturbance observer (the default) or integral action on position, or both, hold a steady
+disturbance (wind through drag, a heavier vehicle than the model).
+
+The disturbance observer (``observer_bandwidth`` > 0, 10 rad/s by default) compares the
+acceleration measured over the last control period, (v_k − v_{k−1})/dt, with the nominal model's
+for the rotor speeds commanded then, (b ΣΩ²/m) R z_b − g z_w averaged over the attitudes at the
+period's two ends, low-passes the difference d̂ at
+that bandwidth (first order, exact at the control period) and subtracts it from a_cmd, clamped
+per axis to ``max_integral_acceleration``. It is a filter, not an integrator of position, so a
+large transient does not wind it up.
+
+The integral (``integral`` > 0, off by default): a_cmd gains −k_i ∫e_x dt, advanced after each
+command by the control period. Anti-windup, three ways: the integral stops while the
+proportional-derivative feedback is at its cap; the error is clipped to ± ``integral_error_band``
+per axis before it is integrated (a large transient, e.g. a start 0.4 m off the reference, winds
+it up no faster than a steady offset of that size); and |k_i ∫e_x| is clamped per axis to
+``max_integral_acceleration``.
+
+With k_i = 0 and no observer the law is the one above, bit for bit. Gains and the measurements
+behind them: :class:`ControllerGains` and docs/flight-disturbances.md.
 """
 
 from __future__ import annotations
@@ -47,10 +59,11 @@ from uavnav.trajectory.flat import FlatOutput
 Vec3 = tuple[float, float, float]
 
 
-#: k_i of every axis by default (1/s³); with k_v = 12, k_x = 36 the loop s³ + k_v s² + k_x s + k_i
-#: is stable for k_i < k_v·k_x = 432; 36 puts its poles at −8.1 and −1.95 ± 0.81j (damped). Chosen
-#: under the Goal condition of docs/flight-disturbances.md.
-INTEGRAL_GAIN = 36.0
+#: Bandwidth of the disturbance observer by default (rad/s). Under the Goal condition of
+#: docs/flight-disturbances.md it gave 5× less RMSE than the best-damped integral (k_i = 36) and
+#: no gain from adding the integral to it; 10 rather than 20 rad/s (a little better still) keeps
+#: it well below the 100 Hz control loop (Nyquist 314 rad/s), sensor noise and motor lag.
+OBSERVER_BANDWIDTH = 10.0
 
 
 @dataclass(frozen=True)
@@ -71,12 +84,17 @@ class ControllerGains:
     """k_R (1/s²): angular acceleration per unit of attitude error (roll, pitch, yaw)."""
     rate: Vec3 = (60.0, 60.0, 25.0)
     """k_Ω (1/s): angular acceleration per rad/s of body-rate error (roll, pitch, yaw)."""
-    integral: Vec3 = (INTEGRAL_GAIN, INTEGRAL_GAIN, INTEGRAL_GAIN)
+    integral: Vec3 = (0.0, 0.0, 0.0)
     """k_i (1/s³): acceleration commanded per metre·second of integrated position error, per axis;
-    0 turns the integral off. Chosen by measurement (docs/flight-disturbances.md)."""
+    0 (the default: the observer does better, docs/flight-disturbances.md) turns it off. With
+    k_v = 12, k_x = 36 the loop is stable for k_i < 432; 36 places its poles at −8.1 and
+    −1.95 ± 0.81j."""
     max_integral_acceleration: float = 5.0
-    """Anti-windup clamp of |k_i ∫e_x| per axis (m/s², about half a g: enough for a vehicle 50 %
-    heavier than the model); assumed."""
+    """Clamp of |k_i ∫e_x| and of the observer's |d̂| per axis (m/s², about half a g: enough for a
+    vehicle 50 % heavier than the model); assumed."""
+    observer_bandwidth: float = OBSERVER_BANDWIDTH
+    """L (rad/s): bandwidth of the disturbance observer; 0 = off. Chosen by measurement against
+    the integral (docs/flight-disturbances.md)."""
     integral_error_band: float = 0.05
     """Anti-windup: the position error is clipped to ± this per axis before it is integrated
     (m), so a large transient (a start off the reference) winds the integral up no faster than a
@@ -106,6 +124,11 @@ class ControllerGains:
             if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
                 raise ConfigError(f"gains.integral must be 3 numbers ≥ 0, got {self.integral!r}")
             object.__setattr__(self, "integral", tuple(float(v) for v in arr))
+        bandwidth = self.observer_bandwidth
+        if isinstance(bandwidth, (int, float)) and not (np.isfinite(bandwidth) and bandwidth >= 0):
+            raise ConfigError(
+                f"gains.observer_bandwidth must be ≥ 0 rad/s (0 = off), got {bandwidth!r}"
+            )
         for name, unit in (("max_integral_acceleration", "m/s²"), ("integral_error_band", "m")):
             value = getattr(self, name)
             if isinstance(value, (int, float)) and not (np.isfinite(value) and value > 0):
@@ -127,6 +150,7 @@ jax.tree_util.register_dataclass(
         "integral",
         "max_integral_acceleration",
         "integral_error_band",
+        "observer_bandwidth",
         "max_feedback_acceleration",
     ],
     meta_fields=["feedforward", "cancel_gyroscopic"],
@@ -196,15 +220,75 @@ def integrate_position_error(
     return jnp.where(capped, integral, advanced)
 
 
+class ObserverState(NamedTuple):
+    """What the disturbance observer carries from one control period to the next."""
+
+    estimate: jnp.ndarray
+    """(3,) d̂, the unmodelled acceleration (m/s², world frame)."""
+    velocity: jnp.ndarray
+    """(3,) velocity measured at the previous control instant (m/s)."""
+    predicted: jnp.ndarray
+    """(3,) the nominal model's acceleration at the start of the previous period (m/s²)."""
+    command: jnp.ndarray
+    """(4,) the rotor speeds commanded over the previous period (rad/s)."""
+
+
+def nominal_acceleration(
+    state: QuadState, rotor_speeds: jnp.ndarray, airframe: Airframe
+) -> jnp.ndarray:
+    """(b ΣΩ²/m) R z_b − g z_w for the attitude of ``state`` and ``rotor_speeds`` (m/s²)."""
+    thrust = airframe.thrust_factor * jnp.sum(rotor_speeds**2)
+    accel = rotation_matrix(state.attitude)[:, 2] * thrust / airframe.mass
+    return accel.at[2].add(-airframe.gravity)
+
+
+def observer_start(state: QuadState, airframe: Airframe, dt: float | jnp.ndarray) -> ObserverState:
+    """No disturbance estimated yet: the period before the start is taken as flown exactly as
+    the model says at the current rotor speeds, so the first update changes nothing."""
+    predicted = nominal_acceleration(state, state.rotor_speeds, airframe)
+    return ObserverState(
+        jnp.zeros(3), state.velocity - predicted * dt, predicted, state.rotor_speeds
+    )
+
+
+def observe(
+    observer: ObserverState,
+    state: QuadState,
+    airframe: Airframe,
+    gains: ControllerGains,
+    dt: float | jnp.ndarray,
+) -> ObserverState:
+    """d̂ updated with the period that just ended (module docstring): the model's acceleration
+    over it is the mean of its values at the period's two ends (the attitude turns during it,
+    the command is held); ``predicted`` is left for :func:`observer_predicts` to set."""
+    alpha = 1.0 - jnp.exp(-gains.observer_bandwidth * dt)
+    model = 0.5 * (observer.predicted + nominal_acceleration(state, observer.command, airframe))
+    innovation = (state.velocity - observer.velocity) / dt - model - observer.estimate
+    cap = gains.max_integral_acceleration
+    estimate = jnp.clip(observer.estimate + alpha * innovation, -cap, cap)
+    return observer._replace(estimate=estimate, velocity=state.velocity)
+
+
+def observer_predicts(
+    observer: ObserverState, state: QuadState, command: jnp.ndarray, airframe: Airframe
+) -> ObserverState:
+    """Store the nominal acceleration of the rotor-speed ``command`` just issued."""
+    return observer._replace(
+        predicted=nominal_acceleration(state, command, airframe), command=command
+    )
+
+
 def se3_command(
     state: QuadState,
     flat: FlatOutput,
     airframe: Airframe,
     gains: ControllerGains,
     integral: jnp.ndarray | None = None,
+    disturbance_estimate: jnp.ndarray | None = None,
 ) -> ControlCommand:
     """One control update for a single state (unbatched) tracking one flat output; ``integral``
-    is ∫e_x dt (m·s) of :func:`integrate_position_error` (None: no integral action)."""
+    is ∫e_x dt (m·s) of :func:`integrate_position_error` (None: no integral action),
+    ``disturbance_estimate`` the observer's d̂ (m/s², None: no observer)."""
     g = airframe.gravity
     rot = rotation_matrix(state.attitude)
     feedback = _pd_feedback(state, flat, gains)
@@ -214,6 +298,8 @@ def se3_command(
     a_cmd = feedback + flat.acceleration
     if integral is not None:
         a_cmd = a_cmd - jnp.asarray(gains.integral) * integral
+    if disturbance_estimate is not None:
+        a_cmd = a_cmd - disturbance_estimate
     a_cmd = a_cmd.at[2].add(g)
     thrust = airframe.mass * jnp.dot(a_cmd, rot[:, 2])
     rot_d = rotation_from_thrust_and_yaw(a_cmd, flat.yaw)
@@ -253,8 +339,9 @@ class SE3Controller:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the integrated position error."""
+        """Forget the integrated position error and the observer's estimate."""
         self.integral = np.zeros(3)
+        self._observer: ObserverState | None = None
 
     def update(self, t: float, state: QuadState, flat: FlatOutput) -> ControlCommand:
         """Command for ``state`` at time ``t`` (s) tracking ``flat`` (the reference at ``t``)."""
@@ -263,6 +350,11 @@ class SE3Controller:
             flat = FlatOutput(*(jnp.asarray(x, dtype=jnp.float64) for x in flat))
             state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in state))
             integral = jnp.asarray(self.integral, dtype=jnp.float64)
-            command = self._update(state, flat, self.airframe, self.gains, integral)
+            observer = self._observer or observer_start(state, self.airframe, self.dt)
+            observer = observe(observer, state, self.airframe, self.gains, self.dt)
+            command = self._update(
+                state, flat, self.airframe, self.gains, integral, observer.estimate
+            )
+            self._observer = observer_predicts(observer, state, command.rotor_speeds, self.airframe)
             self.integral = np.asarray(self._integrate(integral, state, flat, self.gains, self.dt))
             return ControlCommand(*(np.asarray(x) for x in command))

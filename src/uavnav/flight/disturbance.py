@@ -149,19 +149,17 @@ class DisturbanceSequence(NamedTuple):
     """(N, 3) error added to the velocity the controller sees (m/s)."""
 
 
-def ou_gust(key: jax.Array, n: int, dt: float, intensity: float, tau: float) -> jnp.ndarray:
-    """(n, 3) stationary Ornstein–Uhlenbeck samples at spacing ``dt`` (s), std ``intensity``."""
+def ou_gust(key: jax.Array, n: int, dt: float, intensity: float, tau: float) -> np.ndarray:
+    """(n, 3) stationary Ornstein–Uhlenbeck samples at spacing ``dt`` (s), std ``intensity``:
+    w_0 = σ ξ_0, w_k = a w_{k−1} + σ √(1 − a²) ξ_k, the recursion run as a first-order filter."""
+    from scipy.signal import lfilter
+
     a = math.exp(-dt / tau)
-    xi = jax.random.normal(key, (n, 3), dtype=jnp.float64)
-    kick = intensity * math.sqrt(1.0 - a * a)
-
-    def advance(w: jnp.ndarray, x: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-        w = a * w + kick * x
-        return w, w
-
+    xi = np.asarray(jax.random.normal(key, (n, 3), dtype=jnp.float64))
     first = intensity * xi[0]
-    _, rest = jax.lax.scan(advance, first, xi[1:])
-    return jnp.concatenate([first[None], rest])
+    kick = intensity * math.sqrt(1.0 - a * a)
+    rest, _ = lfilter([kick], [1.0, -a], xi[1:], axis=0, zi=(a * first)[None, :])
+    return np.concatenate([first[None], rest])
 
 
 def draw_sequence(

@@ -26,8 +26,12 @@ import numpy as np
 from uavnav.errors import ConfigError, TrajectoryError
 from uavnav.flight.controller import (
     ControllerGains,
+    ObserverState,
     integrate_position_error,
     mix,
+    observe,
+    observer_predicts,
+    observer_start,
     se3_command,
 )
 from uavnav.flight.disturbance import (
@@ -103,6 +107,8 @@ class _Carry(NamedTuple):
     vehicle: QuadState
     integral: jnp.ndarray
     """∫e_x dt of the controller (m·s)."""
+    observer: ObserverState
+    """The controller's disturbance observer."""
 
 
 @partial(jax.jit, static_argnames=("substeps", "aero"))
@@ -126,13 +132,17 @@ def _fly(
             position=state.position + seen.position_noise,
             velocity=state.velocity + seen.velocity_noise,
         )
-        command = se3_command(measured, flat, model, gains, carry.integral).rotor_speeds
+        observer = observe(carry.observer, measured, model, gains, dt)
+        command = se3_command(
+            measured, flat, model, gains, carry.integral, observer.estimate
+        ).rotor_speeds
+        observer = observer_predicts(observer, measured, command, model)
         integral = integrate_position_error(carry.integral, measured, flat, gains, dt)
         wind = seen.wind if aero else None
         state = jax.lax.fori_loop(
             0, substeps, lambda _, s: step(s, command, h, vehicle, wind), state
         )
-        return _Carry(state, integral), (state, command)
+        return _Carry(state, integral, observer), (state, command)
 
     last, (states, commands) = jax.lax.scan(control_period, initial, (flats, disturbances))
     return last, (states, commands)
@@ -207,7 +217,8 @@ def _run(
     aero = bool(disturbance.drag)
     with jax.enable_x64(True):
         state = QuadState(*(jnp.asarray(x, dtype=jnp.float64) for x in initial_state))
-        carry = _Carry(state, jnp.zeros(3))
+        observer = observer_start(state, airframe, jnp.asarray(dt, dtype=jnp.float64))
+        carry = _Carry(state, jnp.zeros(3), observer)
         if seeds is not None:
             carry = jax.tree_util.tree_map(lambda x: jnp.repeat(x[None], len(batch), 0), carry)
         axis = 0 if seeds is None else 1
