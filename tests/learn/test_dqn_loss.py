@@ -10,8 +10,17 @@ import numpy as np
 import pytest
 
 from uavnav.learn.config import LearnerConfig
-from uavnav.learn.dqn import MapBank, epsilon_at, loss_fn, shaping_potential, td_targets
+from uavnav.learn.dqn import (
+    MapBank,
+    epsilon_at,
+    loss_fn,
+    return_bounds,
+    shaping_potential,
+    step_size_scale,
+    td_targets,
+)
 from uavnav.learn.networks import Dense, apply_mlp, weight_l2
+from uavnav.mdp.core import MDPConfig
 
 # A 5×5×5 empty map with the goal at (0, 2, 2).
 BANK = MapBank(
@@ -48,6 +57,57 @@ def test_bellman_target_hand_worked() -> None:
     got = targets_for(q_next, [-1.0, 100.0], [False, True], [[2, 2, 2], [1, 2, 2]], cfg)
     # −1 + 0.9·3 = 1.7; a terminal transition does not bootstrap: 100.
     np.testing.assert_allclose(got, [1.7, 100.0], rtol=1e-6)
+
+
+def test_return_bounds_hand_worked() -> None:
+    paper = MDPConfig()
+    # −1 per step forever: −1/(1 − 0.99) = −100; the goal pays +100 once.
+    assert return_bounds(paper, LearnerConfig(gamma=0.99), (5, 5, 5)) == pytest.approx(
+        (-100.0, 100.0)
+    )
+    # γ = 0.5: looping costs −2, a collision −100 is still the lowest.
+    assert return_bounds(paper, LearnerConfig(gamma=0.5), (5, 5, 5)) == pytest.approx(
+        (-100.0, 100.0)
+    )
+    # Obstacles that do not end the episode are a per-step reward: −100/(1 − 0.5) = −200.
+    soft = MDPConfig(obstacle_terminates=False)
+    assert return_bounds(soft, LearnerConfig(gamma=0.5), (5, 5, 5))[0] == pytest.approx(-200.0)
+    # A count bonus of 3 makes the best per-step reward +2: 2/(1 − 0.5) = 4 < 100.
+    bonus = LearnerConfig(gamma=0.5, count_bonus=True, count_bonus_scale=3.0)
+    assert return_bounds(paper, bonus, (5, 5, 5)) == pytest.approx((-100.0, 100.0))
+    bonus = LearnerConfig(gamma=0.99, count_bonus=True, count_bonus_scale=3.0)
+    assert return_bounds(paper, bonus, (5, 5, 5))[1] == pytest.approx(200.0)
+    # Shaping widens both sides by k times the diagonal: 2·√(4² + 4² + 4²).
+    shaped = LearnerConfig(gamma=0.99, reward_shaping=True, shaping_scale=2.0)
+    reach = 2.0 * math.sqrt(48.0)
+    assert return_bounds(paper, shaped, (5, 5, 5)) == pytest.approx((-100.0 - reach, 100.0 + reach))
+    # γ = 1 with a negative step: no lower bound.
+    assert return_bounds(paper, LearnerConfig(gamma=1.0), (5, 5, 5)) == (-math.inf, 100.0)
+
+
+def test_bounded_targets_clip_only_what_no_return_can_reach() -> None:
+    cfg = LearnerConfig(gamma=0.9)
+    q_next = [[300.0] * 6, [50.0] * 6, [-500.0] * 6]
+    reward = [-1.0, -1.0, -1.0]
+    done = [False, False, False]
+    cells = [[2, 2, 2], [1, 2, 2], [3, 2, 2]]
+    free = targets_for(q_next, reward, done, cells, cfg)
+    np.testing.assert_allclose(free, [269.0, 44.0, -451.0], rtol=1e-6)
+    n = len(q_next)
+    bounded = np.asarray(
+        td_targets(
+            table_network(q_next),
+            jnp.eye(n, dtype=jnp.float32),
+            jnp.asarray(reward, jnp.float32),
+            jnp.asarray(done),
+            jnp.asarray(cells, jnp.int32),
+            jnp.zeros(n, jnp.int32),
+            BANK,
+            cfg,
+            bounds=(-100.0, 100.0),
+        )
+    )
+    np.testing.assert_allclose(bounded, [100.0, 44.0, -100.0], rtol=1e-6)
 
 
 def test_tiebreak_target_uses_the_tiebreak_action_not_the_argmax() -> None:
@@ -130,6 +190,14 @@ def test_epsilon_schedule_values(t: int, expected: float) -> None:
 def test_epsilon_schedule_other_endpoints() -> None:
     cfg = LearnerConfig(epsilon_start=0.5, epsilon_end=0.1, epsilon_decay=0.1)
     assert float(epsilon_at(jnp.int32(10), cfg)) == pytest.approx(0.1 + 0.4 * math.exp(-1.0))
+
+
+def test_step_size_falls_linearly_to_its_final_fraction() -> None:
+    cfg = LearnerConfig(final_lr_fraction=0.1)
+    got = [float(step_size_scale(jnp.int32(e), 2000, cfg)) for e in (0, 500, 1000, 2000, 2500)]
+    # 1 − 0.9·e/2000, held at 0.1 past the last episode
+    np.testing.assert_allclose(got, [1.0, 0.775, 0.55, 0.1, 0.1], rtol=1e-6)
+    assert float(step_size_scale(jnp.int32(1234), 2000, LearnerConfig())) == 1.0
 
 
 def test_shaping_potential_hand_worked() -> None:

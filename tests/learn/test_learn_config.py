@@ -22,6 +22,10 @@ from uavnav.learn.config import VARIANTS, LearnerConfig, TrainConfig, train_conf
         ({"hidden": ()}, "learner.hidden"),
         ({"epsilon_end": 0.5, "epsilon_start": 0.2}, "epsilon_end"),
         ({"tau": 0.0}, "learner.tau"),
+        ({"average_rate": 0.0}, "learner.average_rate"),
+        ({"average_rate": 1.5}, "learner.average_rate"),
+        ({"final_lr_fraction": 0.0}, "learner.final_lr_fraction"),
+        ({"final_lr_fraction": 1.5}, "learner.final_lr_fraction"),
     ],
 )
 def test_bad_learner_config_raises(fields: dict, name: str) -> None:

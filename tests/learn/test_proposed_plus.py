@@ -106,3 +106,66 @@ def test_proposed_plus_learns_the_detour_preset() -> None:
     optimum = astar(grid).steps
     good = [s["success"] and s["steps"] <= 1.1 * optimum for s in out.evaluation["seeds"]]
     assert sum(good) >= 2, out.evaluation["seeds"]
+
+
+def _tiny_run(*extra: str) -> object:
+    cfg = train_config(
+        "proposed-plus", overrides=[*TINY_OVERRIDES, *extra], episodes=25, seeds=[0, 1]
+    )
+    return train_run(pillar_grid(), cfg, None, progress=False)
+
+
+def test_policy_average_follows_the_online_weights_without_changing_them() -> None:
+    plain = _tiny_run("learner.average_policy=false")
+    averaged = _tiny_run("learner.average_policy=true", "learner.average_rate=0.5")
+    assert plain.state.average_params is None
+    # The average only watches: the online network learns exactly as without it.
+    for a, b in zip(
+        jax.tree.leaves(plain.state.params), jax.tree.leaves(averaged.state.params), strict=True
+    ):
+        np.testing.assert_array_equal(a, b)
+    # It is not the online network, and it has moved from the initial weights towards it.
+    init = make_train(averaged.config, map_bank(pillar_grid())).init(seed_keys([0, 1])).params
+    online = jax.tree.leaves(averaged.state.params)
+    mean = jax.tree.leaves(averaged.state.average_params)
+    start = jax.tree.leaves(init)
+    gap_online = sum(float(jnp.sum((m - o) ** 2)) for m, o in zip(mean, online, strict=True))
+    gap_start = sum(float(jnp.sum((m - s) ** 2)) for m, s in zip(mean, start, strict=True))
+    far = sum(float(jnp.sum((o - s) ** 2)) for o, s in zip(online, start, strict=True))
+    assert 0 < gap_online < far and gap_start < far
+
+
+def test_bounded_targets_keep_every_value_within_what_the_mdp_pays() -> None:
+    """A learning rate that makes unbounded targets overshoot: the bounded run's mean max-Q
+    never leaves [−100, 100] by more than the network's own error on one update."""
+    loud = ("learner.learning_rate=0.01", "learner.target_update=5")
+    free = _tiny_run(*loud, "learner.bounded_targets=false")
+    bounded = _tiny_run(*loud, "learner.bounded_targets=true")
+    q_free = np.asarray(free.state.metrics.mean_q)
+    q_bounded = np.asarray(bounded.state.metrics.mean_q)
+    assert np.nanmax(np.abs(q_free)) > 150  # the premise: without bounds it blows up
+    assert np.nanmax(np.abs(q_bounded)) < 130
+
+
+def test_optimistic_init_starts_the_output_biases_at_the_best_return() -> None:
+    grid = pillar_grid()
+    keys = seed_keys([0])
+    plain = train_config(
+        "proposed-plus",
+        overrides=[*TINY_OVERRIDES, "learner.optimistic_init=false"],
+        episodes=5,
+        seeds=[0],
+    )
+    hopeful = train_config(
+        "proposed-plus",
+        overrides=[*TINY_OVERRIDES, "learner.optimistic_init=true"],
+        episodes=5,
+        seeds=[0],
+    )
+    a = make_train(plain, map_bank(grid)).init(keys).params
+    b = make_train(hopeful, map_bank(grid)).init(keys).params
+    np.testing.assert_array_equal(a[-1].b, 0.0)
+    np.testing.assert_array_equal(b[-1].b, 100.0)  # the goal's +100: the paper's best return
+    for x, y in zip(jax.tree.leaves(a[:-1]), jax.tree.leaves(b[:-1]), strict=True):
+        np.testing.assert_array_equal(x, y)  # the same weights otherwise
+    np.testing.assert_array_equal(a[-1].w, b[-1].w)

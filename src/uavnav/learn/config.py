@@ -44,6 +44,9 @@ class LearnerConfig:
     """Discount factor (assumed)."""
     learning_rate: float = 1e-4
     """Adam step size (assumed; 1e-3 and 3e-4 made greedy policies collapse into 2-cycles)."""
+    final_lr_fraction: float = 1.0
+    """The Adam step size falls linearly from learning_rate at the first episode to this
+    fraction of it at the last; 1 keeps it constant (assumed)."""
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the ReLU MLP (assumed)."""
     batch_size: int = 64
@@ -95,6 +98,20 @@ class LearnerConfig:
     double_q: bool = False
     """Double-DQN targets: the online network picks the next action (argmax or tie-break), the
     target network values it (van Hasselt et al. 2016)."""
+    average_policy: bool = False
+    """Keep an exponential moving average of the weights, a ← (1 − r)·a + r·w after each
+    update (r = average_rate); the greedy policy (evaluation, paths, policy field) uses the
+    average, acting in training the online weights (Polyak averaging of the iterates)."""
+    average_rate: float = 0.005
+    """r of the weight average (assumed)."""
+    optimistic_init: bool = False
+    """Start the output layer's biases at the highest return the MDP can pay, so every untried
+    action looks as good as reaching the goal until experience lowers it (optimism in the face
+    of uncertainty; with bounded targets the values then only come down) (assumed)."""
+    bounded_targets: bool = False
+    """Clip TD targets to the discounted returns the MDP can pay (see
+    :func:`uavnav.learn.dqn.return_bounds`: [−100, 100] with the paper's rewards and γ = 0.99),
+    so an overestimate cannot feed on itself through bootstrapping (assumed)."""
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ConfigError:
@@ -122,6 +139,8 @@ class LearnerConfig:
         for name in ("per_alpha", "per_beta", "gamma"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise bad(name, "in [0, 1]")
+        if not 0.0 < self.average_rate <= 1.0:
+            raise bad("average_rate", "in (0, 1]")
         if not 0.0 < self.tau <= 1.0:
             raise bad("tau", "in (0, 1]")
         for name in (
@@ -138,6 +157,8 @@ class LearnerConfig:
             raise bad("per_eps", "> 0")
         if self.learning_rate <= 0:
             raise bad("learning_rate", "> 0")
+        if not 0.0 < self.final_lr_fraction <= 1.0:
+            raise bad("final_lr_fraction", "in (0, 1]")
         if not 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0:
             raise ConfigError(
                 "learner.epsilon_end ≤ learner.epsilon_start must both lie in [0, 1], got "
@@ -189,9 +210,19 @@ PROPOSED_PLUS: dict[str, object] = {
     "fourier_features": True,
     "fourier_octaves": 4,
     "double_q": True,
+    "bounded_targets": True,
+    "optimistic_init": True,
+    "average_policy": True,
 }
 #: The switches proposed-plus adds to proposed; each has a ``proposed-plus-no-<switch>`` preset.
-PLUS_SWITCHES = ("exploring_starts", "fourier_features", "double_q")
+PLUS_SWITCHES = (
+    "exploring_starts",
+    "fourier_features",
+    "double_q",
+    "bounded_targets",
+    "optimistic_init",
+    "average_policy",
+)
 VARIANTS["proposed-plus"] = PROPOSED_PLUS
 for _switch in PLUS_SWITCHES:
     VARIANTS[f"proposed-plus-no-{_switch.replace('_', '-')}"] = {**PROPOSED_PLUS, _switch: False}

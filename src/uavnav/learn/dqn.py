@@ -4,6 +4,7 @@
   action of Q_target(s′, ·) when the tie-break is on (the TD error, and hence the PER priority,
   then uses the same rule); with double-DQN targets a* is chosen on the online network's
   Q(s′, ·) instead;
+- bounded targets (a switch): the target clipped to the range of returns the MDP can pay;
 - loss: mean of w_i·δ_i² (w = importance weights, ones without PER) + λ·Σ‖W‖²;
 - acting: ε-greedy around the greedy action (argmax or tie-break of the online network).
 """
@@ -19,7 +20,7 @@ from uavnav.learn.config import LearnerConfig
 from uavnav.learn.fixed_order import pairwise_sum
 from uavnav.learn.networks import QParams, apply_mlp, weight_l2
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance
-from uavnav.mdp.core import MOVES_JAX
+from uavnav.mdp.core import MOVES_JAX, MDPConfig
 
 
 class MapBank(NamedTuple):
@@ -86,6 +87,37 @@ class LossInfo(NamedTuple):
     """() weighted mean squared TD error (without the L2 term)."""
 
 
+def return_bounds(
+    mdp: MDPConfig, cfg: LearnerConfig, grid_shape: tuple[int, int, int]
+) -> tuple[float, float]:
+    """Lowest and highest discounted return of any state-action pair, with the learning reward.
+
+    A return is k per-step rewards then (maybe) one terminal reward: Σ_{t<k} γ^t s + γ^k T, a
+    convex combination of s/(1 − γ) and T, so it lies between the extremes of the terminal
+    rewards T and of s/(1 − γ) over the per-step rewards s (an obstacle that does not end the
+    episode is a per-step reward). The count bonus adds up to β per step; potential-based
+    shaping adds γ^k Φ_k − Φ_0 ∈ [−k·D, k·D], D the grid's diagonal. γ = 1 leaves a side
+    unbounded when a per-step reward of that sign exists.
+    """
+    terminal = [mdp.goal_reward] + ([mdp.obstacle_reward] if mdp.obstacle_terminates else [])
+    per_step = [mdp.step_reward] + ([] if mdp.obstacle_terminates else [mdp.obstacle_reward])
+    low, high = min(per_step), max(per_step)
+    if cfg.count_bonus:
+        high += cfg.count_bonus_scale
+
+    def forever(s: float) -> float:
+        if cfg.gamma < 1.0:
+            return s / (1.0 - cfg.gamma)
+        return 0.0 if s == 0 else float("inf") * s
+
+    lo = min(*terminal, forever(low))
+    hi = max(*terminal, forever(high))
+    if cfg.reward_shaping:
+        reach = cfg.shaping_scale * float(sum((n - 1) ** 2 for n in grid_shape)) ** 0.5
+        lo, hi = lo - reach, hi + reach
+    return lo, hi
+
+
 def td_targets(
     target_params: QParams,
     next_obs: jax.Array,
@@ -97,6 +129,7 @@ def td_targets(
     cfg: LearnerConfig,
     next_geometry: tuple[jax.Array, jax.Array] | None = None,
     online_params: QParams | None = None,
+    bounds: tuple[float, float] | None = None,
 ) -> jax.Array:
     """Bellman targets (B,) with the next action chosen by argmax or by the tie-break.
 
@@ -104,6 +137,7 @@ def td_targets(
     ``next_geometry`` (validity (B, 6), goal distance (B, 6)) of the next states, when stored
     with the transitions, saves looking them up in the map bank. With ``cfg.double_q`` the next
     action is chosen on ``online_params``' Q-values and valued on the target network's.
+    ``bounds`` (low, high), when given, clip the targets (:func:`return_bounds`).
     """
     q_next = apply_mlp(target_params, next_obs)  # (B, 6)
     q_choose = apply_mlp(online_params, next_obs) if cfg.double_q else q_next
@@ -114,7 +148,8 @@ def td_targets(
     else:
         act = jax.vmap(lambda q, v, d: greedy_from_geometry(q, v, d, cfg))(q_choose, *next_geometry)
     v_next = jnp.take_along_axis(q_next, act[:, None], axis=1)[:, 0]
-    return reward + cfg.gamma * (1.0 - done.astype(jnp.float32)) * v_next
+    target = reward + cfg.gamma * (1.0 - done.astype(jnp.float32)) * v_next
+    return target if bounds is None else jnp.clip(target, bounds[0], bounds[1])
 
 
 def loss_fn(
@@ -140,3 +175,10 @@ def epsilon_at(t: jax.Array, cfg: LearnerConfig) -> jax.Array:
     return cfg.epsilon_end + (cfg.epsilon_start - cfg.epsilon_end) * jnp.exp(
         -cfg.epsilon_decay * t.astype(jnp.float32)
     )
+
+
+def step_size_scale(episode: jax.Array, episodes: int, cfg: LearnerConfig) -> jax.Array:
+    """Factor on Adam's step at ``episode``: 1 at the first episode, falling linearly to
+    ``cfg.final_lr_fraction`` at the last (Adam's step is linear in its step size)."""
+    done_share = jnp.minimum(episode.astype(jnp.float32) / episodes, 1.0)
+    return 1.0 - (1.0 - cfg.final_lr_fraction) * done_share

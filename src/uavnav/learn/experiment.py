@@ -25,7 +25,14 @@ from uavnav.learn.checkpoint import load_state, save_state
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.evaluate import greedy_rollout, policy_field
 from uavnav.learn.memory import check_training_memory, network_input_size
-from uavnav.learn.train import Trainer, TrainState, make_train, map_bank, seed_keys
+from uavnav.learn.train import (
+    Trainer,
+    TrainState,
+    make_train,
+    map_bank,
+    policy_params,
+    seed_keys,
+)
 from uavnav.maps.grid import GridMap
 from uavnav.runs import METRIC_COLUMNS, open_run_folder
 
@@ -120,7 +127,7 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
 
     seeds = []
     for i, seed in enumerate(config.seeds):
-        params = jax.tree.map(lambda x, i=i: x[i], state.params)
+        params = jax.tree.map(lambda x, i=i: x[i], policy_params(state))
         field = policy_field(params, grid, config)
         roll = greedy_rollout(params, grid, config, field)
         seeds.append(
@@ -162,7 +169,7 @@ def learning_vs_rule(config: TrainConfig, state: TrainState, grid: GridMap) -> d
     bank = map_bank(grid)
 
     def rolled(delta: float | None) -> list[dict[str, object]]:
-        batch = greedy_rollouts(state.params, bank, config, delta=delta)
+        batch = greedy_rollouts(policy_params(state), bank, config, delta=delta)
         out = []
         for i, seed in enumerate(config.seeds):
             steps = int(batch.steps[i, 0])

@@ -89,7 +89,7 @@ from uavnav.learn.config import VARIANTS, LearnerConfig, TrainConfig, variant_le
 from uavnav.learn.dqn import MapBank, neighbours
 from uavnav.learn.networks import QParams, q_values
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance, tiebreak_with_visits
-from uavnav.learn.train import TrainState, make_train, map_bank, seed_keys
+from uavnav.learn.train import TrainState, make_train, map_bank, policy_params, seed_keys
 from uavnav.maps.generate import RandomMapConfig, generate, generate_many
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
@@ -453,7 +453,7 @@ def load_policy(run_dir: str | Path, label: str | None = None) -> Policy:
         run_dir=run,
         kind=str(kind),
         config=tcfg,
-        params=state.params,
+        params=policy_params(state),
         train_shape=shape,
     )
 

@@ -33,7 +33,9 @@ from uavnav.learn.dqn import (
     greedy_from_geometry,
     loss_fn,
     neighbour_geometry,
+    return_bounds,
     shaping_potential,
+    step_size_scale,
     td_targets,
 )
 from uavnav.learn.memory import check_training_memory, network_input_size
@@ -90,6 +92,15 @@ class TrainState(NamedTuple):
     episode: jax.Array
     totals: EpisodeTotals
     metrics: EpisodeMetrics
+    average_params: QParams | None = None
+    """Exponential moving average of ``params`` (``average_policy`` on, else None): the weights
+    the greedy policy is judged on (see :func:`policy_params`)."""
+
+
+def policy_params(state: TrainState) -> QParams:
+    """The weights a trained seed's greedy policy uses: the running average when the learner
+    keeps one, else the online network's."""
+    return state.params if state.average_params is None else state.average_params
 
 
 def map_bank(grids: list[GridMap] | GridMap) -> MapBank:
@@ -213,6 +224,9 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     # What the network sees: the observation, through Fourier features when they are on. They
     # are computed once per step and stored in the buffer, so updates never recompute them.
     obs_size = network_input_size(config, grid_shape)
+    value_bounds = (
+        return_bounds(mcfg, lcfg, grid_shape) if lcfg.bounded_targets else None  # type: ignore[arg-type]
+    )
     check_training_memory(
         config,
         obs_size,
@@ -244,6 +258,10 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     def init_one(key: jax.Array) -> TrainState:
         k_net, k_map, k_run = jax.random.split(key, 3)
         params = init_mlp(k_net, (obs_size, *lcfg.hidden, 6))
+        if lcfg.optimistic_init:  # every Q starts near the best return the MDP can pay
+            last = params[-1]
+            high = jnp.float32(return_bounds(mcfg, lcfg, grid_shape)[1])  # type: ignore[arg-type]
+            params = (*params[:-1], last._replace(b=jnp.full_like(last.b, high)))
         m = jax.random.randint(k_map, (), 0, n_maps)
         env = core.reset(_env_params(bank, m))
         example = rb.Transition(
@@ -276,6 +294,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             episode=jnp.int32(0),
             totals=_zero_totals(),
             metrics=EpisodeMetrics(nan, nan, nan, nan, nan, nan),
+            average_params=params if lcfg.average_policy else None,
         )
 
     # A loop iteration is three vmapped phases: ``act`` (ε-greedy step, store the transition),
@@ -364,11 +383,15 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             lcfg,
             (data.next_valid, data.next_distance),
             ts.params,
+            value_bounds,
         )
         (_, info), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             ts.params, ts.target_params, data.obs, data.action, targets, weight, lcfg
         )
         deltas, opt_state = optimizer.update(grads, ts.opt_state, ts.params)
+        if lcfg.final_lr_fraction < 1.0:
+            scale = step_size_scale(ts.episode, episodes, lcfg)
+            deltas = jax.tree.map(lambda d: d * scale, deltas)
         params = optax.apply_updates(ts.params, deltas)
         do_update = acted.do_update
         if masked:
@@ -463,6 +486,11 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             use = u[3] < lcfg.exploring_start_prob
             fresh = fresh._replace(position=jnp.where(use, anywhere, fresh.position))
         env = _where(done, fresh, res.state)
+        average = ts.average_params
+        if average is not None:
+            rate = lcfg.average_rate
+            mixed = jax.tree.map(lambda a, p: (1.0 - rate) * a + rate * p, average, learned.params)
+            average = _where(do_update, mixed, average)
         return TrainState(
             params=learned.params,
             target_params=learned.target_params,
@@ -477,6 +505,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             episode=ts.episode + finish.astype(jnp.int32),
             totals=_where(active, _where(done, _zero_totals(), totals), ts.totals),
             metrics=metrics,
+            average_params=average,
         )
 
     def step_all(ts: TrainState, active: jax.Array) -> TrainState:
