@@ -12,6 +12,7 @@ import typer
 from typer import TyperException
 
 from uavnav.errors import RunInterrupted, UavnavError
+from uavnav.workers import WorkerFailed
 
 app = typer.Typer(
     name="uavnav",
@@ -54,7 +55,8 @@ _register()
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: usage errors print typer's usage line and exit 2; input errors print one
-    line and exit 2; Ctrl-C exits 130 with one line that says how to continue."""
+    line and exit 2; a run failing in a worker process prints one line and exits 1; Ctrl-C
+    exits 130 with one line that says how to continue."""
     try:
         code = app(args=argv, standalone_mode=False)
     except UavnavError as exc:
@@ -63,6 +65,9 @@ def main(argv: list[str] | None = None) -> None:
     except RunInterrupted as exc:
         typer.secho(f"interrupted: {exc}", err=True)
         sys.exit(130)
+    except WorkerFailed as exc:
+        typer.secho(f"error: {exc}", err=True, fg=typer.colors.RED)
+        sys.exit(1)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:

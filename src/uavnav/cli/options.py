@@ -7,7 +7,29 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+import typer
+
 from uavnav.errors import ConfigError, RunInterrupted
+from uavnav.workers import WorkerFailed, available_cores
+
+
+def workers_option(what: str) -> typer.models.OptionInfo:
+    """``--workers N``: how many ``what`` train at once, each in a process of its own; unset,
+    one per core (the help says how many cores this machine gives)."""
+    return typer.Option(
+        None,
+        "--workers",
+        "-j",
+        min=1,
+        help=f"Worker processes: {what} trained at once, one per process [default: all cores, "
+        f"{available_cores()} here]. 1: one after another in this process. The results are the "
+        "same bits for any number.",
+    )
+
+
+def workers_or_cores(workers: int | None) -> int:
+    """The ``--workers`` value, all cores when it was not given."""
+    return available_cores() if workers is None else workers
 
 
 def given_run_size(seeds: int | None, episodes: int | None) -> dict[str, object]:
@@ -39,11 +61,17 @@ def resume_command(argv: list[str] | None = None, *, add_resume: bool = True) ->
 def resumable(out: str | Path, *, rerun: bool = False) -> Iterator[None]:
     """Turn Ctrl-C during a run into :class:`~uavnav.errors.RunInterrupted`, whose one line says
     what ``out`` kept and the command that continues it (``rerun``: the same command, for sweeps,
-    which skip finished cells)."""
+    which skip finished cells); a :class:`~uavnav.workers.WorkerFailed` gets the same hint."""
     try:
         yield
     except KeyboardInterrupt:
         how = resume_command(add_resume=not rerun)
         raise RunInterrupted(
             f"{out} keeps every finished part and its last checkpoint; continue with: {how}"
+        ) from None
+    except WorkerFailed as exc:
+        how = resume_command(add_resume=not rerun)
+        raise WorkerFailed(
+            f"{exc}; the other workers were stopped, {out} keeps every finished part and its "
+            f"last checkpoint; continue with: {how}"
         ) from None

@@ -12,6 +12,7 @@ import csv
 import io
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -200,6 +201,7 @@ def run_chunks(
     progress: bool = True,
     stop_after: int | None = None,
     label: str | None = None,
+    on_chunk: Callable[[int], object] | None = None,
 ) -> tuple[TrainState, float, int]:
     """Train every seed to the config's episode count in chunks of loop iterations.
 
@@ -207,8 +209,9 @@ def run_chunks(
     ``ckpt`` every ``checkpoint_every`` episodes of the slowest seed and at the end, and
     ``resume`` starts from that checkpoint. A chunk boundary never changes a seed's run, so a
     resumed run ends exactly where an uninterrupted one would. ``stop_after`` ends early (with
-    a checkpoint) by raising KeyboardInterrupt, as a crash would. Returns the final state, the
-    seconds spent and the environment steps taken.
+    a checkpoint) by raising KeyboardInterrupt, as a crash would. ``on_chunk(done)`` is called
+    after every chunk with the episodes every seed has finished (a worker's progress report).
+    Returns the final state, the seconds spent and the environment steps taken.
     """
     config = trainer.config
     state = trainer.init(seed_keys(config.seeds))
@@ -237,6 +240,8 @@ def run_chunks(
             save_state(ckpt, state)
             write_json(ckpt.parent / "progress.json", {"episodes_done": done})
             checkpoint_at = (done // config.checkpoint_every + 1) * config.checkpoint_every
+        if on_chunk is not None:
+            on_chunk(done)
         if bar is not None:
             elapsed = time.perf_counter() - start
             steps = int(np.sum(np.asarray(state.total_steps))) - steps_before
@@ -263,11 +268,12 @@ def train_run(
     force: bool = False,
     progress: bool = True,
     stop_after: int | None = None,
+    on_chunk: Callable[[int], object] | None = None,
 ) -> TrainOutcome:
     """Train ``config`` on ``grid``; write the run folder ``out`` (None: in memory only).
 
     ``stop_after`` ends the run early after that many episodes (a checkpoint is written), as a
-    crash would; used by the resume tests.
+    crash would; used by the resume tests. ``on_chunk``: see :func:`run_chunks`.
     """
     grid.require_reachable()
     # before the run folder is opened, so a refused config leaves nothing behind
@@ -290,7 +296,7 @@ def train_run(
     trainer = make_train(config, map_bank(grid))
     ckpt = out_dir / "checkpoints" / "state.npz" if out_dir is not None else None
     state, seconds, steps = run_chunks(
-        trainer, ckpt, resume=resumed, progress=progress, stop_after=stop_after
+        trainer, ckpt, resume=resumed, progress=progress, stop_after=stop_after, on_chunk=on_chunk
     )
     rows = metrics_rows(config, state)
     evaluation = evaluate_seeds(config, state, grid)
