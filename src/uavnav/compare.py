@@ -4,11 +4,13 @@
 evaluates every seed's greedy policy, prunes, smooths and flies each successful path, computes
 the A* and any-angle references, and builds the figures and report (``uavnav.report``). It
 resumes: a learner whose ``eval.json`` exists is kept, a half-trained one continues from its
-checkpoint.
+checkpoint. With ``workers`` > 1 the learners train in that many worker processes at once
+(:mod:`uavnav.workers`), the costliest first; the files are the same bits as with one.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,6 +32,7 @@ from uavnav.maps.grid import GridMap
 from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
 from uavnav.runs import open_run_folder
+from uavnav.workers import Job, check_workers, run_jobs
 
 #: Fewest episodes a comparison accepts: the rolling success rate needs a window to mean much.
 MIN_EPISODES = 10
@@ -152,6 +155,76 @@ def fly_learner(grid: GridMap, evaluation: dict, flight: FlightConfig) -> list[d
     return records
 
 
+def train_learner(
+    grid: GridMap,
+    config: TrainConfig,
+    folder: Path,
+    *,
+    progress: bool = False,
+    report: Callable[[int], object] | None = None,
+) -> dict:
+    """Train one learner of a comparison into ``folder`` (continuing a started one); its
+    eval.json content. ``report``: called with the episodes done after every chunk."""
+    from uavnav.learn.experiment import train_run
+
+    again = (folder / "manifest.json").is_file()
+    return train_run(
+        grid, config, folder, resume=again, progress=progress, on_chunk=report
+    ).evaluation
+
+
+#: Relative cost of one training step by experience source, and factors of the switches that
+#: add work per update (measured with bench/train_speed.py, see docs/parallel.md): what orders
+#: the learners for the workers, costliest first.
+STEP_COST = {"none": 0.35, "uniform": 1.0, "prioritized": 1.35}
+SWITCH_COST = {"double_q": 1.25, "fourier_features": 1.1}
+
+
+def training_cost(config: TrainConfig) -> float:
+    """Expected run time of ``config``, relative: episodes × seeds × step cost."""
+    learner = config.learner
+    step = STEP_COST[learner.replay] / max(learner.train_every, 1) ** 0.5
+    for switch, factor in SWITCH_COST.items():
+        if getattr(learner, switch):
+            step *= factor
+    return config.episodes * len(config.seeds) * step
+
+
+def train_in_workers(
+    grid: GridMap, config: CompareConfig, out: Path, workers: int, *, progress: bool
+) -> None:
+    """Train every learner without an eval.json in ``workers`` processes, the costliest first."""
+    jobs = []
+    for variant in config.learners():
+        folder = out / "train" / variant
+        if (folder / "eval.json").is_file():
+            continue
+        cfg = config.train_config(variant)
+        jobs.append(
+            Job(
+                key=variant,
+                run=train_learner,
+                args=(grid, cfg, folder),
+                cost=training_cost(cfg),
+                total=cfg.episodes,
+                done=_episodes_done(folder),
+            )
+        )
+    if len(jobs) > 1:
+        run_jobs(jobs, workers, progress=progress, desc="learners")
+
+
+def _episodes_done(folder: Path) -> int:
+    import json
+
+    try:
+        return int(
+            json.loads((folder / "checkpoints" / "progress.json").read_text())["episodes_done"]
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
+
+
 def compare(
     grid: GridMap,
     config: CompareConfig,
@@ -162,8 +235,12 @@ def compare(
     progress: bool = True,
     report: bool = True,
     generalist: str | Path | None = None,
+    workers: int = 1,
 ) -> Path:
     """Run the whole comparison into ``out``; returns the run folder.
+
+    ``workers`` > 1 trains the learners in that many processes at once; 1 trains them one
+    after another in this process.
 
     With ``generalist`` (a ``uavnav train-generalist`` folder), its policy is also evaluated on
     held-out random maps beside this run's one-map ``proposed`` policy (the paper's coordinate
@@ -171,8 +248,7 @@ def compare(
     """
     import json
 
-    from uavnav.learn.experiment import train_run
-
+    check_workers(workers)
     grid.require_reachable()
     from uavnav.learn.memory import check_training_memory, network_input_size
 
@@ -200,15 +276,16 @@ def compare(
     if not resumed:
         grid.save(out / "map.npz")
     write_json(out / "references.json", references(grid, config.mdp))
+    if workers > 1:
+        train_in_workers(grid, config, out, workers, progress=progress)
     for variant in config.learners():
         folder = out / "train" / variant
         if (folder / "eval.json").is_file():
             evaluation = json.loads((folder / "eval.json").read_text())
         else:
-            again = (folder / "manifest.json").is_file()
-            evaluation = train_run(
-                grid, config.train_config(variant), folder, resume=again, progress=progress
-            ).evaluation
+            evaluation = train_learner(
+                grid, config.train_config(variant), folder, progress=progress
+            )
         write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
     if generalist is not None:
         from uavnav.learn.generalize import evaluate_checkpoint, write_evaluation

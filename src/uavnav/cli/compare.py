@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from uavnav.cli.options import workers_option
 from uavnav.learn.config import COMPARED_VARIANTS
 from uavnav.maps import load_map
 
@@ -37,9 +38,10 @@ def compare(
     resume: bool = typer.Option(False, "--resume", help="Continue the interrupted run in --out."),
     force: bool = typer.Option(False, "--force", help="Overwrite an existing run in --out."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress bars."),
+    workers: int | None = workers_option("learners"),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
-    from uavnav.cli.options import given_run_size, resumable
+    from uavnav.cli.options import given_run_size, resumable, workers_or_cores
     from uavnav.compare import CompareConfig
     from uavnav.compare import compare as run_compare
     from uavnav.config import load_config, merged_into
@@ -54,6 +56,13 @@ def compare(
     grid = load_map(map_spec)
     with resumable(out):
         folder = run_compare(
-            grid, cfg, out, resume=resume, force=force, progress=progress, generalist=generalist
+            grid,
+            cfg,
+            out,
+            resume=resume,
+            force=force,
+            progress=progress,
+            generalist=generalist,
+            workers=workers_or_cores(workers),
         )
     typer.echo(f"wrote {folder}/report.md, {folder}/report.html, figures in {folder}/figures")
