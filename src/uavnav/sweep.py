@@ -16,7 +16,9 @@ Every cell (variant, map, one value per grid key) is one ``uavnav train`` run fo
 training: unknown keys, empty axes, unreadable maps and every cell's config. A cell whose
 folder already has ``eval.json`` is finished and skipped, so rerunning the command resumes; a cell
 with a checkpoint but no ``eval.json`` resumes from it. ``DIR/results.csv`` has one row per
-(cell, seed) and ``DIR/results.png`` plots greedy success per cell.
+(cell, seed) and ``DIR/results.png`` plots greedy success per cell. With ``workers`` > 1 the
+local backend trains that many cells at once, each in a worker process (:mod:`uavnav.workers`),
+the costliest first; every cell's files are the same bits as with one worker.
 
 With ``backend="ray"`` (the optional extra ``uavnav[ray]``) the same cells run as Ray Tune
 trials; the Tune experiment lives in ``DIR/ray`` and is restored with ``Tuner.restore`` when the
@@ -30,6 +32,7 @@ import io
 import itertools
 import json
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -202,14 +205,56 @@ def cell_done(folder: Path) -> bool:
     return (folder / "eval.json").is_file()
 
 
-def run_cell(cell: SweepCell, grid: GridMap, folder: Path, progress: bool = False) -> None:
-    """Train one cell (all seeds in one vmapped run), resuming a partial folder."""
+def run_cell(
+    cell: SweepCell,
+    grid: GridMap,
+    folder: Path,
+    progress: bool = False,
+    report: Callable[[int], object] | None = None,
+) -> None:
+    """Train one cell (all seeds in one vmapped run), resuming a partial folder; ``report`` is
+    called with the episodes done after every chunk."""
     from uavnav.learn.experiment import train_run
 
     if cell_done(folder):
         return
     resume = (folder / "manifest.json").is_file() and (folder / "checkpoints").is_dir()
-    train_run(grid, cell.config, folder, resume=resume, force=not resume, progress=progress)
+    train_run(
+        grid,
+        cell.config,
+        folder,
+        resume=resume,
+        force=not resume,
+        progress=progress,
+        on_chunk=report,
+    )
+
+
+def run_cells_in_workers(
+    cells: list[SweepCell],
+    grids: dict[str, GridMap],
+    cells_dir: Path,
+    workers: int,
+    *,
+    progress: bool,
+) -> None:
+    """Train the unfinished cells in ``workers`` processes, the costliest first."""
+    from uavnav.compare import training_cost
+    from uavnav.workers import Job, run_jobs
+
+    jobs = [
+        Job(
+            key=cell.name,
+            run=run_cell,
+            args=(cell, grids[cell.map_label], cells_dir / cell.name),
+            # episodes grow with the map's linear size (assumed)
+            cost=training_cost(cell.config) * grids[cell.map_label].occupancy.size ** (1 / 3),
+            total=cell.config.episodes,
+        )
+        for cell in cells
+        if not cell_done(cells_dir / cell.name)
+    ]
+    run_jobs(jobs, workers, progress=progress, desc="cells")
 
 
 def cell_rows(cell: SweepCell, folder: Path) -> list[dict[str, Any]]:
@@ -296,16 +341,21 @@ def run_sweep(
     address: str | None = None,
     force: bool = False,
     progress: bool = False,
+    workers: int = 1,
 ) -> list[dict[str, Any]]:
     """Run every unfinished cell, then write ``results.csv`` and ``results.png``; return the rows.
 
     Rerunning with the same sweep resumes (finished cells are skipped); another sweep in the same
-    folder is refused unless ``force``.
+    folder is refused unless ``force``. ``workers`` (local backend): cells trained at once, each
+    in a process of its own; 1 trains them in turn in this process.
     """
+    from uavnav.workers import check_workers
+
     if backend not in ("local", "ray"):
         raise ConfigError(f"backend must be 'local' or 'ray', got {backend!r}")
     if address is not None and backend != "ray":
         raise ConfigError("--address only applies to --backend ray")
+    check_workers(workers)
     cells, grids = sweep_cells(sweep)
     out = Path(out)
     _open_sweep_folder(out, sweep, force)
@@ -316,7 +366,9 @@ def run_sweep(
     if backend == "ray":
         run_ray(cells, grids, out, address)
     else:
-        for cell in cells:
+        if workers > 1 and sum(not cell_done(cells_dir / c.name) for c in cells) > 1:
+            run_cells_in_workers(cells, grids, cells_dir, workers, progress=progress)
+        for cell in cells:  # with workers, every cell is done by now and this only checks
             run_cell(cell, grids[cell.map_label], cells_dir / cell.name, progress=progress)
     rows = [row for cell in cells for row in cell_rows(cell, cells_dir / cell.name)]
     write_results(out, sweep, rows)

@@ -161,3 +161,26 @@ def test_a_killed_ray_sweep_is_restored_and_gives_the_same_table(tmp_path: Path)
         proc.wait()
     assert len(list(out.glob("cells/*/eval.json"))) < len(sweep_cells(load_sweep(config))[0])
     assert run_sweep(load_sweep(config), out, backend="ray") == local
+
+
+def test_cells_in_two_workers_equal_cells_in_turn(tmp_path: Path) -> None:
+    """The local backend with two worker processes: every cell's files, bit for bit."""
+    config = _tiny_sweep_file(tmp_path)
+    in_turn = run_sweep(load_sweep(config), tmp_path / "one", workers=1)
+    in_workers = run_sweep(load_sweep(config), tmp_path / "two", workers=2)
+    assert in_workers == in_turn
+    assert (tmp_path / "one/results.csv").read_bytes() == (
+        tmp_path / "two/results.csv"
+    ).read_bytes()
+    cells = sorted(p.name for p in (tmp_path / "one" / "cells").iterdir())
+    assert len(cells) == 2
+    for cell in cells:
+        for name in ("eval.json", "metrics.csv", "checkpoints/state.npz"):
+            one = (tmp_path / "one" / "cells" / cell / name).read_bytes()
+            assert one == (tmp_path / "two" / "cells" / cell / name).read_bytes(), (cell, name)
+
+
+def test_workers_below_one_are_refused_before_work(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="workers must be"):
+        run_sweep(load_sweep(_tiny_sweep_file(tmp_path)), tmp_path / "s", workers=0)
+    assert not (tmp_path / "s").exists()

@@ -6,6 +6,8 @@ import json
 
 import typer
 
+from uavnav.cli.options import workers_option
+
 
 def sweep(
     config: str = typer.Argument(..., metavar="CONFIG.yaml", help="Sweep YAML (see below)."),
@@ -14,13 +16,19 @@ def sweep(
         [], "--set", help="Base override for every cell, e.g. --set learner.buffer_size=4096."
     ),
     backend: str = typer.Option(
-        "local", "--backend", help="local (cells in turn) or ray (Ray Tune trials; uavnav[ray])."
+        "local",
+        "--backend",
+        help="local (cells in worker processes, see --workers) or ray (Ray Tune trials; "
+        "uavnav[ray]).",
     ),
     address: str | None = typer.Option(
         None, "--address", help="Ray cluster address (--backend ray; default: a local Ray)."
     ),
     force: bool = typer.Option(False, "--force", help="Discard the sweep already in --out."),
-    progress: bool = typer.Option(False, "--progress/--no-progress", help="Per-cell progress."),
+    progress: bool = typer.Option(
+        False, "--progress/--no-progress", help="Show progress: a bar per cell, or one for all."
+    ),
+    workers: int | None = workers_option("cells (--backend local)"),
 ) -> None:
     """Train every (variant, map, hyperparameter) cell for all seeds and write DIR/results.csv
     and DIR/results.png.
@@ -29,12 +37,23 @@ def sweep(
     {learner.learning_rate: [...], ...}, episodes: N, set: [key=value, ...]. Finished cells
     (with eval.json) are skipped, so rerunning resumes.
     """
-    from uavnav.cli.options import resumable
+    from uavnav.cli.options import resumable, workers_or_cores
+    from uavnav.errors import ConfigError
     from uavnav.sweep import load_sweep, run_sweep
 
+    if workers is not None and backend != "local":
+        raise ConfigError("--workers only applies to --backend local (Ray places its own trials)")
     cfg = load_sweep(config, set_)
     with resumable(out, rerun=True):
-        rows = run_sweep(cfg, out, backend=backend, address=address, force=force, progress=progress)
+        rows = run_sweep(
+            cfg,
+            out,
+            backend=backend,
+            address=address,
+            force=force,
+            progress=progress,
+            workers=workers_or_cores(workers) if backend == "local" else 1,
+        )
     cells = len({r["cell"] for r in rows})
     greedy = sum(r["greedy_success"] for r in rows) / len(rows)
     typer.echo(
