@@ -22,14 +22,20 @@ def workers_option(what: str) -> typer.models.OptionInfo:
         "-j",
         min=1,
         help=f"Worker processes: {what} trained at once, one per process [default: all cores, "
-        f"{available_cores()} here]. 1: one after another in this process. The results are the "
-        "same bits for any number.",
+        f"{available_cores()} here; 1 when JAX runs on a GPU]. 1: one after another in this "
+        "process. The results are the same bits for any number.",
     )
 
 
 def workers_or_cores(workers: int | None) -> int:
-    """The ``--workers`` value, all cores when it was not given."""
-    return available_cores() if workers is None else workers
+    """The ``--workers`` value; when it was not given, all cores on a CPU, and 1 on a GPU,
+    which one process keeps busy by itself (and where each process would claim most of its
+    memory)."""
+    if workers is not None:
+        return workers
+    import jax
+
+    return available_cores() if jax.default_backend() == "cpu" else 1
 
 
 def given_run_size(seeds: int | None, episodes: int | None) -> dict[str, object]:
