@@ -174,15 +174,17 @@ def train_learner(
 
 
 #: Relative cost of one training step by experience source, and factors of the switches that
-#: add work per update (measured with bench/train_speed.py, see docs/parallel.md): what orders
-#: the learners for the workers, costliest first.
-STEP_COST = {"none": 0.35, "uniform": 1.0, "prioritized": 1.35}
-SWITCH_COST = {"double_q": 1.25, "fourier_features": 1.1}
+#: add work per update: what orders the learners for the workers, costliest first. From one
+#: `compare paper --seeds 5 --episodes 2000 --workers 1` on the 2-core machine (dqn 18 s, dqn-er
+#: 67 s, dqn-rs 66 s, proposed 99 s, proposed-plus 145 s; docs/parallel.md).
+STEP_COST = {"none": 0.3, "uniform": 1.0, "prioritized": 1.5}
+SWITCH_COST = {"double_q": 1.25, "fourier_features": 1.15}
 
 
 def training_cost(config: TrainConfig) -> float:
     """Expected run time of ``config``, relative: episodes × seeds × step cost."""
     learner = config.learner
+    # an update every n-th step: acting still costs every step (the square root is assumed)
     step = STEP_COST[learner.replay] / max(learner.train_every, 1) ** 0.5
     for switch, factor in SWITCH_COST.items():
         if getattr(learner, switch):
