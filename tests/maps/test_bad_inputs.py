@@ -203,6 +203,14 @@ def test_ros_yaml_not_utf8_and_repeated_key(tmp_path):
             MapError,
             "origin must be 3 finite floats",
         ),
+        # found by the slow fuzz: cell size and origin are checked before metric ends use them
+        ("source: heightmap\nimage: h.png\ncell_size: []\n", MapError, "cell_size must be"),
+        (
+            "source: heightmap\nimage: h.png\ncell_size: 0[2.0, 2.0, 1.0]\n",
+            MapError,
+            "cell_size must be",
+        ),
+        ("source: heightmap\nimage: h.png\norigin: []\n", MapError, "origin must be"),
         ("source: preset\n1: 2\n", MapError, "key 1 must be a string"),
         (
             "source: heightmap\nimage: h.png\naltitudes: .inf\n",

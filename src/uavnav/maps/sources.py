@@ -85,6 +85,8 @@ from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import (
     Cell,
     GridMap,
+    _as_cell_size,
+    _as_origin,
     check_size,
     describe_bytes,
     dtype_name,
@@ -315,6 +317,11 @@ def _build(
     origin: Any = None,
     inflate: float = 0.0,
 ) -> GridMap:
+    try:  # checked before metric start/goal use them
+        cell_size = None if cell_size is None else _as_cell_size(cell_size)
+        origin = None if origin is None else _as_origin(origin)
+    except MapError as err:
+        raise MapError(f"{where}: {err}") from None
     start, goal = ends.cells(occupancy, cell_size, origin, where, inflate)
     for label, cell in (("start", start), ("goal", goal)):
         if cell is None:
