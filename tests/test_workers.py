@@ -29,14 +29,19 @@ def record(path: str, *, report) -> None:  # type: ignore[no-untyped-def]
     Path(path).write_text("\n".join([os.environ.get("XLA_FLAGS", ""), uavnav.__file__]))
 
 
-def fail(kind: str, *, report) -> None:  # type: ignore[no-untyped-def]
+def fail(kind: str, after: str | None = None, *, report) -> None:  # type: ignore[no-untyped-def]
+    """Raise; with ``after``, only once that file exists (the other worker has started)."""
+    deadline = time.monotonic() + 30
+    while after is not None and not Path(after).is_file() and time.monotonic() < deadline:
+        time.sleep(0.05)
     if kind == "user":
         raise RunFolderError("checkpoint x is not a readable .npz archive")
     raise ZeroDivisionError("forced in a worker")
 
 
 def sleep(path: str, *, report) -> None:  # type: ignore[no-untyped-def]
-    Path(path).write_text(str(os.getpid()))
+    Path(path + ".tmp").write_text(str(os.getpid()))
+    os.replace(path + ".tmp", path)  # whole, before the other worker may fail
     time.sleep(120)
 
 
@@ -66,7 +71,7 @@ def test_workers_run_every_job_on_one_xla_thread_with_the_callers_path(tmp_path:
 def test_a_failure_stops_the_other_workers(tmp_path: Path) -> None:
     jobs = [
         Job("slow", sleep, (str(tmp_path / "pid"),), cost=2),
-        Job("broken", fail, ("bug",), cost=1),
+        Job("broken", fail, ("bug", str(tmp_path / "pid")), cost=1),  # once the sleeper runs
     ]
     start = time.monotonic()
     with pytest.raises(WorkerFailed, match=r"broken failed .*ZeroDivisionError: forced in a"):
