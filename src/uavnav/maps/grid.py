@@ -392,3 +392,20 @@ class GridMap:
             "cell_size": list(self.cell_size),
             "origin": list(self.origin),
         }
+
+
+def read_head(path: str | os.PathLike[str], where: str, limit: int) -> bytes:
+    """The first ``limit`` bytes of a map file, or a MapError naming ``where``: a folder, a
+    missing, unreadable or empty file."""
+    if os.path.isdir(path):
+        raise MapError(f"{where} is a folder, not a file")
+    if not os.path.isfile(path):
+        raise MapError(f"{where} does not exist")
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(limit)
+    except OSError as exc:
+        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    if not head:
+        raise MapError(f"{where} is empty (0 bytes)")
+    return head

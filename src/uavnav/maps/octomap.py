@@ -25,7 +25,7 @@ import numpy as np
 
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
-from uavnav.maps.grid import describe_bytes
+from uavnav.maps.grid import describe_bytes, read_head
 from uavnav.maps.images import MetricGrid
 from uavnav.maps.voxelize import VoxelConfig, box_cells, describe_extent, finish, frame_for
 
@@ -69,17 +69,7 @@ def check_header(path: Path) -> float:
     """The resolution declared by an OctoMap file's header, after checking the header."""
     suffix = path.suffix.lower()
     where = f"OctoMap file {path}"
-    if os.path.isdir(path):
-        raise MapError(f"{where} is a folder, not a file")
-    if not os.path.isfile(path):
-        raise MapError(f"{where} does not exist")
-    try:
-        with open(path, "rb") as handle:
-            head = handle.read(MAX_HEADER_BYTES)
-    except OSError as exc:
-        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
-    if not head:
-        raise MapError(f"{where} is empty (0 bytes)")
+    head = read_head(path, where, MAX_HEADER_BYTES)
     magic = MAGIC[suffix].encode()
     if not head.startswith(magic):
         raise MapError(

@@ -7,14 +7,13 @@ refused before plyfile allocates them.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
-from uavnav.maps.grid import describe_bytes
+from uavnav.maps.grid import describe_bytes, read_head
 
 #: Longest header read (bytes): real headers are a few hundred.
 MAX_HEADER_BYTES = 65536
@@ -30,17 +29,7 @@ def _detail(exc: BaseException) -> str:
 def check_header(path: Path) -> dict[str, int]:
     """Element name → declared row count, after checking that the file could hold them."""
     where = f"PLY file {path}"
-    if os.path.isdir(path):
-        raise MapError(f"{where} is a folder, not a file")
-    if not os.path.isfile(path):
-        raise MapError(f"{where} does not exist")
-    try:
-        with open(path, "rb") as handle:
-            head = handle.read(MAX_HEADER_BYTES)
-    except OSError as exc:
-        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
-    if not head:
-        raise MapError(f"{where} is empty (0 bytes)")
+    head = read_head(path, where, MAX_HEADER_BYTES)
     if not head.startswith(b"ply"):
         raise MapError(
             f"{where} is not a PLY file (it must start with 'ply'): {describe_bytes(head)}"
