@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from uavnav.config import to_dict
-from uavnav.errors import MapError
+from uavnav.errors import ConfigError, MapError
 from uavnav.io import write_json
 from uavnav.learn.dqn import MapBank
 from uavnav.learn.generalist import GeneralistConfig
@@ -33,10 +33,10 @@ from uavnav.maps.generate import RandomMapConfig
 from uavnav.maps.grid import GridMap
 from uavnav.maps.held_out import (
     HELD_OUT_SEED_BASE,
+    held_out_distribution,
     held_out_maps,
     load_map_files,
     map_files,
-    parse_map_spec,
 )
 from uavnav.mdp.core import MDPConfig
 from uavnav.plan.astar import astar
@@ -202,13 +202,15 @@ def evaluate_checkpoint(
     baseline: str | Path | None = None,
     seed_base: int = HELD_OUT_SEED_BASE,
     delta: float | None = None,
+    map_overrides: list[str] | tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """Greedy success and path length of a run's policy on maps it never saw.
 
     ``map_spec``: map files — a folder, a glob, or one file (anything ``load_map`` reads; then
-    ``count`` is the number of files) — or a RandomMapConfig YAML or ``key=value,…`` overrides
-    of the run's training map config, of which ``count`` maps on held-out seeds are drawn (None:
-    the training distribution itself). Rows (``policies``): A* (ratio 1 by definition); the
+    ``count`` is the number of files) — or a RandomMapConfig YAML over the run's training map
+    config, with ``map_overrides`` (``maps.KEY=VALUE``, as ``--set``) on top, of which ``count``
+    maps on held-out seeds are drawn (None and no overrides: the training distribution itself).
+    Rows (``policies``): A* (ratio 1 by definition); the
     run's policy, plain and (when it uses the tie-break) with the per-episode visit memory, and
     both again at δ = 0, the network alone; the same for ``baseline``, another run's policy on
     the same maps; and the two references without learning, the rule alone (δ = ∞) without and
@@ -222,12 +224,17 @@ def evaluate_checkpoint(
     if manifest.get("kind") == "generalist":
         train_maps = read_run_config(run / "config.yaml", GeneralistConfig).maps
     files = map_files(map_spec) if isinstance(map_spec, str) else None
+    if files is not None and map_overrides:
+        raise ConfigError(
+            f"--set {' '.join(map_overrides)}: map files are not random maps; --set maps.KEY=V "
+            "applies only to a distribution of random maps"
+        )
     maps_cfg = None
     if files is None:
         maps_cfg = (
             map_spec
             if isinstance(map_spec, RandomMapConfig)
-            else parse_map_spec(map_spec, train_maps)
+            else held_out_distribution(map_spec, train_maps, map_overrides)
         )
     policies = [load_policy(run)]  # before the maps: an unfinished run is refused at once
     if baseline is not None:

@@ -18,7 +18,7 @@ from uavnav.learn.rollout import greedy_rollouts
 from uavnav.learn.train import map_bank
 from uavnav.maps.generate import RandomMapConfig
 from uavnav.maps.grid import GridMap
-from uavnav.maps.held_out import HELD_OUT_SEED_BASE, held_out_maps, parse_map_spec
+from uavnav.maps.held_out import HELD_OUT_SEED_BASE, held_out_distribution, held_out_maps
 
 
 def _always(action: int, obs_size: int) -> tuple[Dense, ...]:
@@ -151,21 +151,40 @@ def test_checkpoint_of_another_version_is_refused(tiny_generalist: Path, tmp_pat
         load_policy(old)
 
 
-def test_map_spec_overrides_and_yaml(tmp_path: Path) -> None:
-    base = RandomMapConfig(shape=(6, 6, 3))
-    cfg = parse_map_spec("shape=[8,7,3],density=0.3", base)
+def test_held_out_distribution_layers_yaml_then_set(tmp_path: Path) -> None:
+    base = RandomMapConfig(shape=(6, 6, 3), density=0.1)
+    cfg = held_out_distribution(None, base, ["maps.shape=[8,7,3]", "maps.density=0.3"])
     assert cfg.shape == (8, 7, 3) and cfg.density == 0.3
     spec = tmp_path / "maps.yaml"
-    spec.write_text("source: random\nseed: 4\nshape: [5, 5, 2]\ndensity: 0.1\n")
-    assert parse_map_spec(str(spec)).shape == (5, 5, 2)
-    with pytest.raises(MapError, match="key=value"):
-        parse_map_spec("dense", base)
-    with pytest.raises(ConfigError, match=r"--maps 'density=0\.9': density must be in \[0, 0\.6\]"):
-        parse_map_spec("density=0.9", base)
+    spec.write_text("source: random\nseed: 4\nshape: [5, 5, 2]\ndensity: 0.2\n")
+    from_yaml = held_out_distribution(str(spec), base)
+    assert from_yaml.shape == (5, 5, 2) and from_yaml.density == 0.2
+    # --set lies over the YAML, which lies over the run's training maps.
+    both = held_out_distribution(str(spec), base, ["maps.density=0.05"])
+    assert both.shape == (5, 5, 2) and both.density == 0.05
+    assert held_out_distribution(None, base) == base
+
+
+def test_held_out_distribution_refuses_the_old_mini_language_and_other_keys() -> None:
+    base = RandomMapConfig(shape=(6, 6, 3))
+    with pytest.raises(MapError, match=r"--set 'maps\.shape=\[20,20,10\]' --set maps\.density"):
+        held_out_distribution("shape=[8,7,3],density=0.3", base)
+    with pytest.raises(MapError, match="RandomMapConfig YAML"):
+        held_out_distribution("dense", base)
+    with pytest.raises(ConfigError, match=r"maps\.KEY=VALUE .* got learner"):
+        held_out_distribution(None, base, ["learner.l2=0.1"])
+    with pytest.raises(
+        ConfigError, match=r"--set maps\.density=0\.9: density must be in \[0, 0\.6\]"
+    ):
+        held_out_distribution(None, base, ["maps.density=0.9"])
 
 
 def test_a_spec_without_solvable_maps_fails_before_work() -> None:
-    cfg = parse_map_spec("shape=[1,1,2],density=0.6,carve=false,max_tries=1")
+    cfg = held_out_distribution(
+        None,
+        None,
+        ["maps.shape=[1,1,2]", "maps.density=0.6", "maps.carve=false", "maps.max_tries=1"],
+    )
     with pytest.raises(MapError, match=r"cannot produce a solvable map \(seed 1000000\)"):
         held_out_maps(cfg, 3)
 
@@ -179,7 +198,16 @@ def test_cli_evaluate_writes_json_and_figure(tiny_generalist: Path, tmp_path: Pa
     out = tmp_path / "held_out.json"
     result = CliRunner().invoke(
         app,
-        ["evaluate", str(tiny_generalist), "--maps", "density=0.1", "-n", "3", "--out", str(out)],
+        [
+            "evaluate",
+            str(tiny_generalist),
+            "--set",
+            "maps.density=0.1",
+            "-n",
+            "3",
+            "--out",
+            str(out),
+        ],
     )
     assert result.exit_code == 0, result.output
     data = json.loads(out.read_text())

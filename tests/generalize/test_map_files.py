@@ -77,3 +77,16 @@ def test_cli_refuses_before_any_rollout(
     assert stop.value.code == 2
     assert "holds no map files" in capsys.readouterr().err
     assert not out.exists() and not out.with_suffix(".png").exists()
+
+
+def test_cli_refuses_random_map_fields_over_map_files(
+    tiny_generalist: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    generate(RandomMapConfig(shape=(6, 6, 3), density=0.1), 0).save(tmp_path / "m0.npz")
+    out = tmp_path / "e.json"
+    args = ["evaluate", str(tiny_generalist), "--maps", str(tmp_path / "m0.npz")]
+    with pytest.raises(SystemExit) as stop:
+        main([*args, "--set", "maps.density=0.2", "--out", str(out)])
+    assert stop.value.code == 2
+    assert "map files are not random maps" in capsys.readouterr().err
+    assert not out.exists()

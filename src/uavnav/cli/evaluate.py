@@ -96,10 +96,16 @@ def evaluate(
         None,
         "--maps",
         help="Held-out maps: a folder, a glob or one map file (anything `uavnav map` reads; one "
-        "roll-out set per file, all of one grid shape), or a distribution of random maps: a "
-        "RandomMapConfig YAML, or key=value overrides of the run's training maps such as "
-        "'shape=[20,20,10],density=0.2,structures=[cup,lid]' (default: the training "
-        "distribution, on unseen seeds).",
+        "roll-out set per file, all of one grid shape), or a RandomMapConfig YAML of random "
+        "maps over the run's training maps (default: the training distribution, on unseen "
+        "seeds).",
+    ),
+    set_: list[str] = typer.Option(
+        [],
+        "--set",
+        help="Override a field of the random held-out maps, over the run's training maps and "
+        "the --maps YAML, e.g. --set 'maps.shape=[20,20,10]' --set 'maps.structures=[cup,lid]' "
+        "(repeatable; the fields: the maps block of `uavnav config generalist`).",
     ),
     count: int = typer.Option(
         100, "--count", "-n", help="Number of random held-out maps (map files: all of them)."
@@ -139,7 +145,9 @@ def evaluate(
     if json_out.suffix.lower() != ".json":
         raise RunFolderError(f"--out must name a .json file, got {out!r}")
     refuse_overwrite([json_out, json_out.with_suffix(".png")], force)
-    result = evaluate_checkpoint(run_dir, maps, count, baseline=baseline, delta=delta)
+    result = evaluate_checkpoint(
+        run_dir, maps, count, baseline=baseline, delta=delta, map_overrides=set_
+    )
     json_path, png = write_evaluation(result, out)
     summary = {p["label"]: p["summary"] for p in result["policies"]}
     for s in summary.values():

@@ -9,7 +9,7 @@ from __future__ import annotations
 import glob
 from pathlib import Path
 
-from uavnav.config import merged_into, parse_overrides, read_yaml
+from uavnav.config import merge, merged_into, parse_overrides, read_yaml
 from uavnav.errors import ConfigError, MapError, UavnavError
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import GridMap
@@ -18,33 +18,34 @@ from uavnav.maps.grid import GridMap
 HELD_OUT_SEED_BASE = 1_000_000
 
 
-def _split_top_level(text: str) -> list[str]:
-    """Split ``a=[1,2],b=3`` at the commas outside brackets."""
-    items, depth, current = [], 0, ""
-    for ch in text:
-        depth += ch in "[({"
-        depth -= ch in "])}"
-        if ch == "," and depth == 0:
-            items.append(current)
-            current = ""
-        else:
-            current += ch
-    items.append(current)
-    return [i.strip() for i in items if i.strip()]
+def held_out_distribution(
+    spec: str | None,
+    base: RandomMapConfig | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+) -> RandomMapConfig:
+    """The held-out random-map distribution: ``base`` (by default the stock RandomMapConfig)
+    ← a RandomMapConfig YAML ``spec`` (``--maps``) ← ``maps.KEY=VALUE`` ``overrides``
+    (``--set``), validated — the same layers as every command's config.
 
-
-def parse_map_spec(spec: str | None, base: RandomMapConfig | None = None) -> RandomMapConfig:
-    """A held-out map distribution from a RandomMapConfig YAML file or ``key=value,…`` overrides.
-
-    Overrides apply to ``base`` (by default the stock RandomMapConfig). A YAML map spec with
-    ``source: random`` is accepted too; its ``seed`` and ``name`` are ignored (held-out maps
-    take their own seeds).
+    A YAML map spec with ``source: random`` is accepted too; its ``seed`` and ``name`` are
+    ignored (held-out maps take their own seeds).
     """
     base = base or RandomMapConfig()
-    if spec is None or not spec.strip():
-        return base
-    path = Path(spec)
-    if path.suffix.lower() in (".yaml", ".yml"):
+    data: dict = {}
+    where = ""
+    if spec is not None and spec.strip():
+        path = Path(spec)
+        if "=" in spec and not path.exists():
+            raise MapError(
+                f"--maps {spec!r}: --maps takes map files (a folder, a glob, a file) or a "
+                "RandomMapConfig YAML; set random-map fields with --set, e.g. "
+                "--set 'maps.shape=[20,20,10]' --set maps.density=0.2"
+            )
+        if path.suffix.lower() not in (".yaml", ".yml"):
+            raise MapError(
+                f"--maps {spec!r} must be a folder, a glob or a map file, or a RandomMapConfig "
+                "YAML (.yaml/.yml)"
+            )
         data = read_yaml(path)
         if data.get("source", "random") != "random":
             raise MapError(
@@ -53,14 +54,16 @@ def parse_map_spec(spec: str | None, base: RandomMapConfig | None = None) -> Ran
             )
         data = {k: v for k, v in data.items() if k not in ("source", "seed", "name")}
         where = f"map spec {path}"
-    else:
-        if "=" not in spec:
-            raise MapError(
-                f"--maps {spec!r} must be a RandomMapConfig YAML file or key=value overrides "
-                "such as shape=[20,20,10],density=0.2"
+    if overrides:
+        nested = parse_overrides(list(overrides))
+        wrong = sorted(k for k in nested if k != "maps")
+        if wrong or not isinstance(nested.get("maps"), dict):
+            raise ConfigError(
+                f"--set {' '.join(overrides)}: evaluate takes random-map fields only, as "
+                f"maps.KEY=VALUE (e.g. maps.density=0.2); got {', '.join(wrong) or 'maps'}"
             )
-        data = parse_overrides(_split_top_level(spec))
-        where = f"--maps {spec!r}"
+        data = merge(data, nested["maps"])
+        where = f"{where} with --set {' '.join(overrides)}".strip()
     try:
         return merged_into(base, data)
     except UavnavError as exc:
@@ -97,8 +100,8 @@ def _looks_like_glob(spec: str) -> bool:
 
 def map_files(spec: str | None) -> list[Path] | None:
     """The map files ``--maps`` names — every file of a folder (hidden ones left out), the
-    matches of a glob, or one file — sorted; None when ``spec`` is a random-map spec instead
-    (``key=value`` overrides, or a YAML file with ``source: random`` or no ``source``).
+    matches of a glob, or one file — sorted; None when ``spec`` is not map files (a YAML file
+    with ``source: random`` or no ``source``, or a name :func:`held_out_distribution` refuses).
     An empty folder or a glob matching nothing is a MapError."""
     if spec is None or not spec.strip():
         return None
