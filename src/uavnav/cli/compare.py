@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import typer
 
-from uavnav.cli.options import workers_option
+from uavnav.cli.options import (
+    config_option,
+    episodes_option,
+    force_option,
+    progress_option,
+    resume_option,
+    seeds_option,
+    set_option,
+    workers_option,
+)
 from uavnav.compare import CompareConfig
 from uavnav.config import field_default
 from uavnav.maps import load_map
@@ -12,19 +21,10 @@ from uavnav.maps import load_map
 
 def compare(
     map_spec: str = typer.Argument("paper", metavar="MAP", help="Preset name or map file."),
-    seeds: int | None = typer.Option(
-        None,
-        "--seeds",
-        "-k",
-        help="Seeds 0..K-1, shared by every learner "
-        f"[default: {len(field_default(CompareConfig, 'seeds'))}].",
+    seeds: int | None = seeds_option(
+        len(field_default(CompareConfig, "seeds")), "shared by every learner"
     ),
-    episodes: int | None = typer.Option(
-        None,
-        "--episodes",
-        "-n",
-        help=f"Training episodes per seed [default: {field_default(CompareConfig, 'episodes')}].",
-    ),
+    episodes: int | None = episodes_option(field_default(CompareConfig, "episodes")),
     out: str = typer.Option("runs/compare", "--out", "-o", help="Run folder to write."),
     ablations: bool = typer.Option(
         False,
@@ -38,21 +38,20 @@ def compare(
         help="Comma-separated learners to compare "
         f"[default: {','.join(field_default(CompareConfig, 'variants'))}].",
     ),
-    config: str | None = typer.Option(None, "--config", "-c", help="YAML file of config values."),
-    set_: list[str] = typer.Option(
-        [],
-        "--set",
-        help="Override a config field (repeatable): --set learner.l2=0.5 for every learner, "
-        "after its preset; --set proposed.learner.l2=0 for one.",
+    config: str | None = config_option("CompareConfig"),
+    set_: list[str] = set_option(
+        "CompareConfig",
+        "learner.l2=0.5",
+        ": learner.KEY for every learner, after its preset; proposed.learner.KEY for one",
     ),
     generalist: str | None = typer.Option(
         None,
         "--generalist",
         help="A train-generalist folder: evaluate it on held-out maps and add it to the report.",
     ),
-    resume: bool = typer.Option(False, "--resume", help="Continue the interrupted run in --out."),
-    force: bool = typer.Option(False, "--force", help="Overwrite an existing run in --out."),
-    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress bars."),
+    resume: bool = resume_option(),
+    force: bool = force_option("a compare run in --out (never a folder holding other files)"),
+    progress: bool = progress_option(),
     workers: int | None = workers_option("learners"),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""

@@ -7,6 +7,15 @@ from typing import Any
 
 import typer
 
+from uavnav.cli.options import (
+    config_option,
+    episodes_option,
+    force_option,
+    progress_option,
+    resume_option,
+    seeds_option,
+    set_option,
+)
 from uavnav.learn.generalist import GeneralistConfig
 
 #: The defaults the help shows (the config's own; the loader applies them).
@@ -21,19 +30,8 @@ def train_generalist(
         "-v",
         help=f"Learner preset [default: {_GENERALIST.train.variant}, or the --config value].",
     ),
-    seeds: int | None = typer.Option(
-        None,
-        "--seeds",
-        "-k",
-        help="Number of seeds (0..K-1), run under vmap "
-        f"[default: {len(_GENERALIST.train.seeds)}, or the --config value].",
-    ),
-    episodes: int | None = typer.Option(
-        None,
-        "--episodes",
-        "-n",
-        help=f"Episodes per seed [default: {_GENERALIST.train.episodes}, or the --config value].",
-    ),
+    seeds: int | None = seeds_option(len(_GENERALIST.train.seeds)),
+    episodes: int | None = episodes_option(_GENERALIST.train.episodes),
     maps: int | None = typer.Option(
         None,
         "--maps",
@@ -41,18 +39,15 @@ def train_generalist(
         help="Random training maps in the bank "
         f"[default: {_GENERALIST.train_maps}, or the --config value].",
     ),
-    config: str | None = typer.Option(
-        None, "--config", "-c", help="YAML of GeneralistConfig values (maps, train_maps, train)."
+    config: str | None = config_option("GeneralistConfig"),
+    set_: list[str] = set_option(
+        "GeneralistConfig",
+        "maps.density=0.3 --set train.learner.learning_rate=3e-4",
+        "; learner values win over the variant's switches",
     ),
-    set_: list[str] = typer.Option(
-        [],
-        "--set",
-        help="Override a field, e.g. --set maps.density=0.3 --set train.learner.learning_rate=3e-4 "
-        "(learner values win over the variant's switches).",
-    ),
-    resume: bool = typer.Option(False, "--resume", help="Continue the killed run in --out."),
-    force: bool = typer.Option(False, "--force", help="Overwrite an existing run in --out."),
-    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+    resume: bool = resume_option(),
+    force: bool = force_option("a generalist run in --out (never a folder holding other files)"),
+    progress: bool = progress_option(),
 ) -> None:
     """Train one learner on a bank of random maps with patch observations (local occupancy + goal
     vector), so that it can fly maps it has never seen.
@@ -123,7 +118,7 @@ def evaluate(
         "each learner's own; 'inf': the rule alone decides). Shows how much the learned Q "
         "decides.",
     ),
-    force: bool = typer.Option(False, "--force", help="Replace an existing FILE.json / .png."),
+    force: bool = force_option("an existing FILE.json and FILE.png"),
 ) -> None:
     """Greedy success, collision and timeout rates and steps relative to A* on maps never seen in
     training; writes FILE.json and FILE.png.

@@ -14,6 +14,57 @@ from uavnav.errors import ConfigError, RunInterrupted
 from uavnav.workers import WorkerFailed, available_cores
 
 
+def config_option(record: str) -> typer.models.OptionInfo:
+    """``--config FILE``: the YAML layer of :func:`~uavnav.config.load_config` (above the
+    defaults and preset, below ``--set`` and the flags), the same flag in every command."""
+    return typer.Option(
+        None,
+        "--config",
+        "-c",
+        help=f"YAML file of {record} fields (`uavnav config` prints one); --set and the flags "
+        "given on the line win over it.",
+    )
+
+
+def set_option(record: str, example: str, note: str = "") -> typer.models.OptionInfo:
+    """``--set KEY=VALUE`` (repeatable): the override layer of
+    :func:`~uavnav.config.load_config`, above ``--config``."""
+    return typer.Option(
+        [],
+        "--set",
+        help=f"Override a {record} field, e.g. --set {example} (repeatable){note}.",
+    )
+
+
+def seeds_option(default: int, what: str = "run under vmap") -> typer.models.OptionInfo:
+    """``--seeds K``: seeds 0..K-1 (:func:`given_run_size` turns K into the list)."""
+    return typer.Option(
+        None, "--seeds", "-k", help=f"Number of seeds (0..K-1), {what} [default: {default}]."
+    )
+
+
+def episodes_option(default: int) -> typer.models.OptionInfo:
+    """``--episodes N``: training episodes per seed."""
+    return typer.Option(
+        None, "--episodes", "-n", help=f"Training episodes per seed [default: {default}]."
+    )
+
+
+def resume_option() -> typer.models.OptionInfo:
+    """``--resume``: continue the run a kill or a crash stopped (see :func:`resumable`)."""
+    return typer.Option(False, "--resume", help="Continue the interrupted run in --out.")
+
+
+def force_option(what: str) -> typer.models.OptionInfo:
+    """``--force``: replace what ``--out`` already holds — only ``what``, never more."""
+    return typer.Option(False, "--force", help=f"Replace {what}.")
+
+
+def progress_option(default: bool = True) -> typer.models.OptionInfo:
+    """``--progress/--no-progress``: the tqdm bars on stderr."""
+    return typer.Option(default, "--progress/--no-progress", help="Show progress bars.")
+
+
 def workers_option(what: str) -> typer.models.OptionInfo:
     """``--workers N``: how many ``what`` train at once, each in a process of its own; unset,
     one per core (the help says how many cores this machine gives)."""

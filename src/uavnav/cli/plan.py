@@ -7,6 +7,7 @@ from enum import Enum
 
 import typer
 
+from uavnav.cli.options import config_option, set_option
 from uavnav.maps import load_map
 from uavnav.plan.anyangle import anyangle
 from uavnav.plan.astar import astar
@@ -35,10 +36,8 @@ def plan(
         help="Keep cells and segments this far from obstacles (cells) "
         f"[default: {_PLAN.clearance}].",
     ),
-    config: str | None = typer.Option(None, "--config", help="YAML file of PlanConfig fields."),
-    overrides: list[str] = typer.Option(
-        [], "--set", help="PlanConfig override, e.g. --set clearance=0.5."
-    ),
+    config: str | None = config_option("PlanConfig"),
+    overrides: list[str] = set_option("PlanConfig", "clearance=0.5"),
     as_json: bool = typer.Option(
         False, "--json", help='Print {"steps", "length", "waypoints"} as JSON.'
     ),

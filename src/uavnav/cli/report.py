@@ -6,16 +6,15 @@ from pathlib import Path
 
 import typer
 
+from uavnav.cli.options import config_option, set_option
 from uavnav.config import load_config
 from uavnav.report import ReportConfig, build_report
 
 
 def report(
     run_dir: Path = typer.Argument(..., metavar="DIR", help="A finished `uavnav compare` folder."),
-    config: Path | None = typer.Option(None, "--config", help="YAML file of ReportConfig fields."),
-    overrides: list[str] = typer.Option(
-        [], "--set", help="Report setting as key=value, e.g. --set smoothing_window=50."
-    ),
+    config: Path | None = config_option("ReportConfig"),
+    overrides: list[str] = set_option("ReportConfig", "smoothing_window=50"),
 ) -> None:
     """Rebuild figures/, animation.gif, viewer.html, summary.json and report.md/.html."""
     settings = load_config(ReportConfig, config, overrides)

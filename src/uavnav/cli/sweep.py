@@ -6,15 +6,13 @@ import json
 
 import typer
 
-from uavnav.cli.options import workers_option
+from uavnav.cli.options import force_option, progress_option, set_option, workers_option
 
 
 def sweep(
     config: str = typer.Argument(..., metavar="CONFIG.yaml", help="Sweep YAML (see below)."),
     out: str = typer.Option(..., "--out", "-o", help="Sweep folder (rerun the command to resume)."),
-    set_: list[str] = typer.Option(
-        [], "--set", help="Base override for every cell, e.g. --set learner.buffer_size=4096."
-    ),
+    set_: list[str] = set_option("TrainConfig", "learner.buffer_size=4096", ", for every cell"),
     backend: str = typer.Option(
         "local",
         "--backend",
@@ -24,10 +22,8 @@ def sweep(
     address: str | None = typer.Option(
         None, "--address", help="Ray cluster address (--backend ray; default: a local Ray)."
     ),
-    force: bool = typer.Option(False, "--force", help="Discard the sweep already in --out."),
-    progress: bool = typer.Option(
-        False, "--progress/--no-progress", help="Show progress: a bar per cell, or one for all."
-    ),
+    force: bool = force_option("the sweep in --out (never a folder holding other files)"),
+    progress: bool = progress_option(default=False),
     workers: int | None = workers_option("cells (--backend local)"),
 ) -> None:
     """Train every (variant, map, hyperparameter) cell for all seeds and write DIR/results.csv

@@ -6,6 +6,15 @@ import json
 
 import typer
 
+from uavnav.cli.options import (
+    config_option,
+    episodes_option,
+    force_option,
+    progress_option,
+    resume_option,
+    seeds_option,
+    set_option,
+)
 from uavnav.config import field_default
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps import load_map
@@ -24,30 +33,16 @@ def train(
         help="Learner preset, one of the variants listed below "
         f"[default: {field_default(TrainConfig, 'variant')}, or the --config value].",
     ),
-    seeds: int | None = typer.Option(
-        None,
-        "--seeds",
-        "-k",
-        help="Number of seeds (0..K-1), run under vmap "
-        f"[default: {len(field_default(TrainConfig, 'seeds'))}].",
-    ),
-    episodes: int | None = typer.Option(
-        None,
-        "--episodes",
-        "-n",
-        help=f"Episodes per seed [default: {field_default(TrainConfig, 'episodes')}].",
-    ),
+    seeds: int | None = seeds_option(len(field_default(TrainConfig, "seeds"))),
+    episodes: int | None = episodes_option(field_default(TrainConfig, "episodes")),
     out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
-    config: str | None = typer.Option(None, "--config", "-c", help="YAML file of config values."),
-    set_: list[str] = typer.Option(
-        [],
-        "--set",
-        help="Override a config field, e.g. --set learner.l2=1e-3 (repeatable); learner "
-        "values win over the variant's switches.",
+    config: str | None = config_option("TrainConfig"),
+    set_: list[str] = set_option(
+        "TrainConfig", "learner.l2=1e-3", "; learner values win over the variant's switches"
     ),
-    resume: bool = typer.Option(False, "--resume", help="Continue the killed run in --out."),
-    force: bool = typer.Option(False, "--force", help="Overwrite an existing run in --out."),
-    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+    resume: bool = resume_option(),
+    force: bool = force_option("a train run in --out (never a folder holding other files)"),
+    progress: bool = progress_option(),
 ) -> None:
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
     from uavnav.cli.options import given_run_size, resumable

@@ -9,6 +9,7 @@ from typing import Any
 
 import typer
 
+from uavnav.cli.options import config_option, force_option, set_option
 from uavnav.errors import TrajectoryError
 from uavnav.export.crazyswarm import MAX_DEGREE, MAX_PIECES, write_crazyswarm_csv
 from uavnav.export.csv import write_trajectory_csv
@@ -32,12 +33,8 @@ class YawMode(str, Enum):
 def trajectory(
     waypoints_file: Path = typer.Argument(..., metavar="WAYPOINTS", help="x,y,z CSV or JSON."),
     out: Path = typer.Option(..., "--out", help="Folder for the exports."),
-    config: Path | None = typer.Option(
-        None, "--config", help="YAML file of FlightConfig fields (timing and export ones apply)."
-    ),
-    overrides: list[str] = typer.Option(
-        [], "--set", help="FlightConfig override, e.g. --set export_origin.altitude_m=500."
-    ),
+    config: Path | None = config_option("FlightConfig (the timing and export ones apply)"),
+    overrides: list[str] = set_option("FlightConfig", "export_origin.altitude_m=500"),
     v_max: float | None = typer.Option(
         None,
         "--v-max",
@@ -75,7 +72,7 @@ def trajectory(
         help="Ellipsoidal height of the origin (m) "
         f"[default: {_FLIGHT.export_origin.altitude_m}, export_origin.altitude_m].",
     ),
-    force: bool = typer.Option(False, "--force", help="Replace existing export files in --out."),
+    force: bool = force_option("existing export files in --out"),
 ) -> None:
     """Solve a minimum-snap trajectory through WAYPOINTS and write trajectory.csv,
     crazyswarm.csv, mission.waypoints and mission.plan into --out (x east, y north, z up).
