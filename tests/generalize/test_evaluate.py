@@ -64,8 +64,8 @@ def test_vectorised_rollout_matches_the_one_map_loop(tiny_generalist: Path) -> N
 def test_evaluation_is_deterministic_and_never_beats_astar(
     tiny_generalist: Path, tmp_path: Path
 ) -> None:
-    first = evaluate_checkpoint(tiny_generalist, "density=0.05", 6)
-    second = evaluate_checkpoint(tiny_generalist, "density=0.05", 6)
+    first = evaluate_checkpoint(tiny_generalist, None, 6, map_overrides=["maps.density=0.05"])
+    second = evaluate_checkpoint(tiny_generalist, None, 6, map_overrides=["maps.density=0.05"])
     policy = first["policies"][1]
     assert policy["episodes"] == second["policies"][1]["episodes"]
     assert first["maps"]["config"]["shape"] == [6, 6, 3]  # the run's training shape

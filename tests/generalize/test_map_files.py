@@ -28,7 +28,9 @@ def test_folder_glob_and_file_name_the_same_maps(map_dir: Path) -> None:
     assert [f.name for f in files] == ["m0.npz", "m1.npz", "m2.npz"]
     assert map_files(str(map_dir / "m*.npz")) == files
     assert map_files(str(map_dir / "m1.npz")) == [map_dir / "m1.npz"]
-    assert map_files("shape=[6,6,3],density=0.1") is None  # a random-map spec
+    assert (
+        map_files("shape=[6,6,3],density=0.1") is None
+    )  # not files: held_out_distribution refuses it
 
 
 @pytest.mark.slow

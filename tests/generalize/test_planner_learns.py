@@ -9,7 +9,7 @@ import pytest
 from uavnav.generalisation import evaluate_checkpoint
 from uavnav.learn.generalist import generalist_config, train_generalist
 
-CUPS = "structures=[cup,lid],structure_prob=1,density=0.05"
+CUPS = ["maps.structures=[cup,lid]", "maps.structure_prob=1", "maps.density=0.05"]
 
 
 @pytest.mark.slow
@@ -17,7 +17,7 @@ def test_default_generalist_plans_around_held_out_cups(tmp_path: Path) -> None:
     """Issue goal, on one seed and 20 maps: the network alone ≥ 90 % success within 1.15× A*,
     ≥ 20 points above the best learning-free row."""
     run = train_generalist(generalist_config(), tmp_path / "gen", progress=False)
-    result = evaluate_checkpoint(run, CUPS, 20)
+    result = evaluate_checkpoint(run, None, 20, map_overrides=CUPS)
     rows = {p["label"]: p["summary"] for p in result["policies"]}
     alone = rows["proposed (δ 0, network alone)"]
     rule = max(rows[k]["success_rate"] for k in ("rule only", "rule only + visit memory"))

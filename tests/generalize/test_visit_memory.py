@@ -142,7 +142,7 @@ def test_vectorised_memory_rollout_matches_a_plain_loop(
 
 @pytest.fixture(scope="module")
 def evaluation(tiny_generalist: Path) -> dict:
-    return evaluate_checkpoint(tiny_generalist, "density=0.3", 5)
+    return evaluate_checkpoint(tiny_generalist, None, 5, map_overrides=["maps.density=0.3"])
 
 
 @pytest.mark.slow
@@ -171,7 +171,9 @@ def test_evaluation_rows_plain_memory_and_rule_only(evaluation: dict) -> None:
 @pytest.mark.slow
 def test_delta_inf_makes_the_policy_the_rule(tiny_generalist: Path) -> None:
     """With δ = ∞ every valid action is near-optimal, so the network never decides."""
-    result = evaluate_checkpoint(tiny_generalist, "density=0.3", 5, delta=float("inf"))
+    result = evaluate_checkpoint(
+        tiny_generalist, None, 5, delta=float("inf"), map_overrides=["maps.density=0.3"]
+    )
     rows = {p["label"]: p for p in result["policies"]}
     assert "proposed (δ inf)" in rows and result["delta"] is None and result["delta_overridden"]
     for suffix in ("", " + visit memory"):
@@ -211,7 +213,7 @@ def test_report_section_shows_every_row_and_who_decides(evaluation: dict, tmp_pa
 def test_a_policy_at_delta_0_is_shown_alone_and_with_the_papers_delta(tiny_planner: Path) -> None:
     """Who decides: at its own δ 0 only the network does; the paper's tie-break at one step's
     cost (δ 1) is the second pair of rows."""
-    result = evaluate_checkpoint(tiny_planner, "density=0.3", 4)
+    result = evaluate_checkpoint(tiny_planner, None, 4, map_overrides=["maps.density=0.3"])
     rows = {p["label"]: p for p in result["policies"]}
     assert list(rows) == [
         "astar",

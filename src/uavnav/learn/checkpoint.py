@@ -30,7 +30,8 @@ def save_state(path: str | os.PathLike[str], state: object) -> Path:
 
 
 def load_state(path: str | os.PathLike[str], like: T) -> T:
-    """Restore a state saved by :func:`save_state` into the structure of ``like``."""
+    """Restore a state saved by :func:`save_state` into the structure of ``like``: a state, or
+    its shapes alone (``jax.eval_shape`` of the init), which costs no computation."""
     path = Path(path)
     if not path.is_file():
         raise RunFolderError(f"checkpoint {path} does not exist")
@@ -55,10 +56,11 @@ def _restore(path: Path, leaves: list[Any], treedef: Any) -> Any:
         restored = []
         for i, leaf in enumerate(leaves):
             arr = data[f"leaf_{i:04d}"]
-            if arr.shape != np.shape(leaf) or arr.dtype != np.asarray(leaf).dtype:
+            dtype = np.dtype(leaf.dtype) if hasattr(leaf, "dtype") else np.asarray(leaf).dtype
+            if arr.shape != np.shape(leaf) or arr.dtype != dtype:
                 raise RunFolderError(
                     f"checkpoint {path} array {i} is {arr.dtype}{list(arr.shape)}, this config "
-                    f"needs {np.asarray(leaf).dtype}{list(np.shape(leaf))}"
+                    f"needs {dtype}{list(np.shape(leaf))}"
                 )
             restored.append(jax.numpy.asarray(arr))
     return jax.tree.unflatten(treedef, restored)

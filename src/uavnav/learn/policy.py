@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import jax
 import numpy as np
 
 from uavnav import __version__
@@ -204,7 +205,8 @@ def load_policy(run_dir: str | Path, label: str | None = None) -> Policy:
     ckpt = run / "checkpoints" / "state.npz"
     if tcfg.learner.network == "mlp":  # the planner reads the map, not the observation
         _check_checkpoint_encoding(ckpt, tcfg.observation, shape)
-    like: TrainState = make_train(tcfg, map_bank(grids)).init(seed_keys(tcfg.seeds))
+    # The checkpoint's structure, traced, not computed: a planner would plan every map.
+    like: TrainState = jax.eval_shape(make_train(tcfg, map_bank(grids)).init, seed_keys(tcfg.seeds))
     state = load_state(ckpt, like)
     done = int(np.min(np.asarray(state.episode)))
     if done < tcfg.episodes:  # the checkpoint itself is the final word
