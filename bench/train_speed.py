@@ -1,7 +1,8 @@
 """Training-speed bench: uavnav's compiled DQN against Stable-Baselines3's DQN on the paper map.
 
 Both learners use the same workload: the ``paper`` map (10×10×10), an MLP with hidden layers
-(64, 64), batch 64, one gradient update per environment step, replay of 16384 transitions,
+(64, 64) (``proposed-plus`` computes Q with its value-iteration planner instead; the ``network``
+column says which), batch 64, one gradient update per environment step, replay of 16384 transitions,
 learning from step 256, a hard target copy every 250 updates, on the CPU.
 
 - SB3: ``DQN("MlpPolicy", gymnasium.make("uavnav/Grid3D-v0", map="paper"))`` with those
@@ -85,6 +86,8 @@ class Timing:
     lockstep: float = 1.0
     """Env steps taken / (seeds × steps of the longest seed): under vmap every seed computes
     until the slowest one is done, so a seed that finished early still costs time."""
+    network: str = f"MLP {HIDDEN}"
+    """What computes Q: the MLP, or (proposed-plus) the value-iteration planner."""
 
     @property
     def steps_per_second(self) -> float:
@@ -161,7 +164,13 @@ def time_uavnav(variant: str, n_seeds: int, iterations: int, repeats: int = 1) -
     seconds, per_seed = best
     steps = int(per_seed.sum())
     lockstep = steps / (n_seeds * int(per_seed.max()))
-    return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds, lockstep)
+    learner = cfg.learner
+    network = (
+        f"planner ({learner.plan_iterations} sweeps)"
+        if learner.network == "planner"
+        else f"MLP {tuple(learner.hidden)}"
+    )
+    return Timing(f"uavnav {variant}", n_seeds, steps, seconds, compile_seconds, lockstep, network)
 
 
 def main() -> None:
@@ -204,7 +213,8 @@ def main() -> None:
         torch.set_num_threads(1)
 
     print(
-        f"paper map, MLP {HIDDEN}, batch {BATCH}, buffer {BUFFER}, 1 update/step, CPU "
+        f"paper map, MLP {HIDDEN} unless the network column says otherwise, batch {BATCH}, "
+        f"buffer {BUFFER}, 1 update/step, CPU "
         f"({os.cpu_count()} cores visible, jax {jax.__version__} on {jax.devices()[0].platform}, "
         f"XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}, CPUs allowed "
         f"{sorted(os.sched_getaffinity(0))}, load average {os.getloadavg()[0]:.2f})"
@@ -217,8 +227,8 @@ def main() -> None:
     proposed = {r.seeds: r for r in rows if r.label == "uavnav proposed"}
 
     print(
-        f"{'learner':<28} {'seeds':>5} {'env steps':>10} {'seconds':>8} {'steps/s':>9} "
-        f"{'compile s':>9} {'lockstep':>8} {'× sb3':>7} {'× proposed':>10}"
+        f"{'learner':<28} {'network':<22} {'seeds':>5} {'env steps':>10} {'seconds':>8} "
+        f"{'steps/s':>9} {'compile s':>9} {'lockstep':>8} {'× sb3':>7} {'× proposed':>10}"
     )
     for row in rows:
         compile_s = f"{row.compile_seconds:9.1f}" if row.compile_seconds is not None else " " * 9
@@ -226,8 +236,9 @@ def main() -> None:
         base = proposed.get(row.seeds) if row.label.startswith("uavnav") else None
         vs = f"{row.steps_per_second / base.steps_per_second:10.2f}" if base else " " * 10
         print(
-            f"{row.label:<28} {row.seeds:>5} {row.env_steps:>10} {row.seconds:>8.2f} "
-            f"{row.steps_per_second:>9.0f} {compile_s} {row.lockstep:>8.2f} {ratio} {vs}"
+            f"{row.label:<28} {row.network:<22} {row.seeds:>5} {row.env_steps:>10} "
+            f"{row.seconds:>8.2f} {row.steps_per_second:>9.0f} {compile_s} "
+            f"{row.lockstep:>8.2f} {ratio} {vs}"
         )
     print(
         "× sb3 = uavnav env steps/s (aggregate over its seeds) / SB3's one-seed rate; SB3 runs "
