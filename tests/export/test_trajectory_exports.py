@@ -89,6 +89,10 @@ def test_crazyswarm_refuses_high_degree_and_mismatched_yaw(traj):
     other_yaw = MinSnapTrajectory.through(WAYPOINTS, [1.0, 1.0, 1.0]).yaw_spline
     with pytest.raises(ExportError, match="durations that differ"):
         crazyswarm_rows(traj.position, other_yaw)
+    with pytest.raises(ExportError, match="yaw polynomial of dim 1, got dim 3"):
+        crazyswarm_rows(traj.position, traj.position)
+    with pytest.raises(ExportError, match="position polynomial of dim 3, got dim 1"):
+        crazyswarm_rows(traj.yaw_spline)
     rows = crazyswarm_rows(traj.position)
     np.testing.assert_array_equal(rows[:, 25:], 0.0)  # no yaw given: zero yaw
 

@@ -43,23 +43,11 @@ def crazyswarm_rows(
     position: PiecewisePolynomial, yaw: PiecewisePolynomial | None = None
 ) -> np.ndarray:
     """(S, 33) rows; ``yaw`` (dim 1) must share the position's durations, zero when omitted."""
-    if position.dim != 3:
-        raise ExportError(f"Crazyswarm needs a 3D position polynomial, got dim {position.dim}")
-    if position.degree > MAX_DEGREE:
-        raise ExportError(
-            f"Crazyswarm pieces hold degree ≤ {MAX_DEGREE} (8 coefficients per axis); the "
-            f"position polynomial has degree {position.degree} (order r ≤ 4 fits)"
-        )
+    _check_piece(position, "position", 3, " (order r ≤ 4 fits)")
     pos = position.with_degree(MAX_DEGREE).coefficients  # (S, 8, 3)
     yaw_coeffs = np.zeros((position.n_segments, MAX_DEGREE + 1))
     if yaw is not None:
-        if yaw.dim != 1:
-            raise ExportError(f"yaw polynomial must have dim 1, got {yaw.dim}")
-        if yaw.degree > MAX_DEGREE:
-            raise ExportError(
-                f"Crazyswarm pieces hold degree ≤ {MAX_DEGREE}; the yaw polynomial has degree "
-                f"{yaw.degree}"
-            )
+        _check_piece(yaw, "yaw", 1)
         if yaw.n_segments != position.n_segments or not np.allclose(
             yaw.durations, position.durations, rtol=1e-12, atol=0
         ):
@@ -71,6 +59,17 @@ def crazyswarm_rows(
     return np.column_stack(
         [position.durations, pos[:, :, 0], pos[:, :, 1], pos[:, :, 2], yaw_coeffs]
     )
+
+
+def _check_piece(poly: PiecewisePolynomial, name: str, dim: int, hint: str = "") -> None:
+    """A polynomial Crazyswarm's rows can hold: ``dim`` axes, degree ≤ MAX_DEGREE."""
+    if poly.dim != dim:
+        raise ExportError(f"Crazyswarm needs a {name} polynomial of dim {dim}, got dim {poly.dim}")
+    if poly.degree > MAX_DEGREE:
+        raise ExportError(
+            f"Crazyswarm pieces hold degree ≤ {MAX_DEGREE} ({MAX_DEGREE + 1} coefficients per "
+            f"axis); the {name} polynomial has degree {poly.degree}{hint}"
+        )
 
 
 def _write_rows(path: str | os.PathLike[str], rows: np.ndarray) -> Path:
