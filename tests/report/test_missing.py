@@ -9,7 +9,7 @@ import pytest
 
 from uavnav.errors import RunFolderError
 from uavnav.report import build_report
-from uavnav.report.rundata import load_run
+from uavnav.report.run_folder import load_run
 from uavnav.report.summary import summarize_run
 
 from .runfolder import write_run

@@ -9,7 +9,7 @@ from uavnav.maps import GridMap
 from uavnav.report.animation import GRAVITY, frame_arms, thrust_axes
 from uavnav.report.figures import policy_cells
 from uavnav.report.markdown import to_html
-from uavnav.report.rundata import Flight
+from uavnav.report.run_records import Flight
 from uavnav.report.style import EXTRA_COLORS, PALETTE, learner_color, learner_order
 from uavnav.report.voxels import exposed_faces, face_mesh, footprint_height
 

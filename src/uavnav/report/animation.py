@@ -22,7 +22,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from uavnav.io import atomic_path
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import draw_obstacles_3d, draw_start_goal_3d, setup_axes_3d
-from uavnav.report.rundata import Flight, RunData
+from uavnav.report.run_records import Flight, RunData
 from uavnav.report.style import ANIMATION_DPI, FIGSIZE, learner_color
 
 GRAVITY = 9.81  # m/s²

@@ -26,7 +26,7 @@ from uavnav.io import atomic_path
 from uavnav.maps import MOVES, GridMap
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
-from uavnav.report.rundata import CURVES, LearnerRun, RunData
+from uavnav.report.run_records import CURVES, LearnerRun, RunData
 from uavnav.report.style import (
     DPI,
     FIGSIZE,

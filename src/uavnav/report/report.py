@@ -16,7 +16,9 @@ from uavnav.report.animation import write_animation
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import write_figures
 from uavnav.report.markdown import to_html
-from uavnav.report.rundata import RESUME_HINT, RunData, load_run, read_json
+from uavnav.report.run_files import read_json
+from uavnav.report.run_folder import RESUME_HINT, load_run
+from uavnav.report.run_records import RunData
 from uavnav.report.summary import DEFINITIONS, summarize_run
 from uavnav.report.viewer import write_viewer
 

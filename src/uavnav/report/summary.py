@@ -17,7 +17,8 @@ import numpy as np
 
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
-from uavnav.report.rundata import Flight, LearnerRun, RunData, load_run
+from uavnav.report.run_folder import load_run
+from uavnav.report.run_records import Flight, LearnerRun, RunData
 from uavnav.report.style import PAPER_LEARNERS
 
 #: The paper's claims (Drones 2025): proposed reaches 100 % success after this many episodes …

@@ -12,7 +12,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 from uavnav.io import atomic_path
-from uavnav.report.rundata import RunData
+from uavnav.report.run_records import RunData
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, REFERENCES, learner_color
 from uavnav.report.voxels import face_mesh
 

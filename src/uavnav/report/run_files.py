@@ -1,8 +1,10 @@
-"""Read a finished ``uavnav compare`` folder (docs/run-folder.md) into typed records.
+"""Parse each file of a compare run folder (docs/run-folder.md) into its typed records.
 
-Everything the report draws comes from these files, so a missing or malformed file is refused
-here, up front, with a :class:`~uavnav.errors.RunFolderError` naming the file and what was
-expected, before any figure is drawn.
+One reader per file: ``metrics.csv``, ``eval.json`` (and its ``learning_vs_rule``),
+``flight/<variant>.json`` and ``references.json`` (planners and the learning-free rule). Each
+checks what it reads and refuses a missing or malformed file with a
+:class:`~uavnav.errors.RunFolderError` naming the file and what was expected, so no figure is
+drawn from a broken record. Which files a folder must hold is :mod:`uavnav.report.run_folder`'s.
 """
 
 from __future__ import annotations
@@ -10,23 +12,16 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 import yaml
 
-from uavnav.errors import MapError, RunFolderError
+from uavnav.errors import RunFolderError
 from uavnav.maps import GridMap
-from uavnav.report.style import learner_order
+from uavnav.report.run_records import CURVES, Flight, GreedyEval, Reference, SeedMetrics
 from uavnav.runs import METRIC_COLUMNS
-
-T = TypeVar("T")
-
-#: The numeric per-episode curves of ``metrics.csv``.
-CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
 
 _EVAL_SEED_KEYS = ("seed", "success", "steps", "outcome", "path", "greedy_actions")
 _FLIGHT_KEYS = (
@@ -41,111 +36,12 @@ _FLIGHT_KEYS = (
     "flown",
 )
 
-
-@dataclass(frozen=True)
-class SeedMetrics:
-    """One seed's training log: every column of ``metrics.csv`` as an array over episodes."""
-
-    seed: int
-    episode: np.ndarray
-    """Episode labels as written, sorted ascending (int)."""
-    columns: dict[str, np.ndarray]
-    """``reward, steps, loss, epsilon, success, success_rate, mean_q`` (float, NaN kept)."""
-
-    @property
-    def n_episodes(self) -> int:
-        return len(self.episode)
+#: The learning-free references of ``references.json``, without and with the visit memory.
+RULE_REFERENCES = ("rule", "rule_memory")
 
 
-@dataclass(frozen=True)
-class GreedyEval:
-    """One seed's greedy roll-out from ``eval.json``."""
-
-    seed: int
-    success: bool
-    steps: int
-    outcome: str
-    path: np.ndarray
-    """Visited cells (n, 3), start inclusive."""
-    greedy_actions: np.ndarray
-    """(R, C, A) action index per cell, −1 on obstacles."""
-
-
-@dataclass(frozen=True)
-class Flight:
-    """One flown path from ``flight/<variant>.json``; positions in metres, times in seconds."""
-
-    seed: int
-    grid_path: np.ndarray
-    waypoints_cells: np.ndarray
-    planned_length_cells: float
-    rmse_m: float
-    t: np.ndarray
-    reference: np.ndarray
-    flown: np.ndarray
-    record: dict[str, Any]
-    """The record as read (every other documented field)."""
-
-
-@dataclass(frozen=True)
-class LearnerRun:
-    """Everything one learner left in the run folder."""
-
-    name: str
-    metrics: dict[int, SeedMetrics]
-    evals: dict[int, GreedyEval]
-    flights: list[Flight]
-    learning_vs_rule: dict[str, Any] | None = None
-    """``eval.json``'s ``learning_vs_rule`` for a tie-break learner (rule agreement, the network
-    alone at δ = 0, the δ probe); None for other learners and runs written before it existed."""
-
-    @property
-    def seeds(self) -> list[int]:
-        return sorted(self.metrics)
-
-    def representative_seed(self) -> int:
-        """The seed drawn in single-seed views: the first that flew, else the first evaluated."""
-        flown = sorted({f.seed for f in self.flights})
-        if flown:
-            return flown[0]
-        ok = sorted(s for s, e in self.evals.items() if e.success)
-        return ok[0] if ok else sorted(self.evals)[0]
-
-    def flight(self, seed: int) -> Flight | None:
-        return next((f for f in self.flights if f.seed == seed), None)
-
-
-@dataclass(frozen=True)
-class Reference:
-    """A planner reference from ``references.json`` (grid cells / grid units)."""
-
-    steps: int
-    length: float
-    waypoints: np.ndarray
-
-
-@dataclass(frozen=True)
-class RunData:
-    """A compare run, validated: the learners trained to the end, and those that are not."""
-
-    root: Path
-    grid: GridMap
-    manifest: dict[str, Any]
-    config: dict[str, Any]
-    config_text: str
-    references: dict[str, Reference]
-    learners: dict[str, LearnerRun]
-    rule: dict[str, dict[str, Any]] = field(default_factory=dict)
-    """``references.json``'s ``rule`` and ``rule_memory``: the learning-free rule's greedy
-    roll-out (``success``, ``steps``, ``outcome``; ``length`` and ``waypoints`` when it arrives)
-    without and with the visit memory. Empty for runs written before they were recorded."""
-    missing: dict[str, str] = field(default_factory=dict)
-    """Learners the run lists (manifest ``variants``) or began, but that have no ``eval.json``
-    (or were never flown), with why: name → ``"not trained to the end (40 of 100 episodes)"``.
-    The report shows them and leaves them out of every table, figure and claim."""
-
-
-def _need(path: Path, what: str) -> Path:
+def require_file(path: Path, what: str) -> Path:
+    """``path`` if it exists; else a RunFolderError saying the folder is not a finished run."""
     if not path.exists():
         raise RunFolderError(
             f"{path} is missing: {path.parent if what != 'folder' else path} is not a finished "
@@ -155,14 +51,15 @@ def _need(path: Path, what: str) -> Path:
 
 
 def read_json(path: Path, what: str) -> Any:
-    _need(path, what)
+    """The JSON in ``path``; missing, unreadable or not JSON → RunFolderError naming ``what``."""
+    require_file(path, what)
     try:
         return json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise RunFolderError(f"{path} is not valid JSON ({what}): {exc}") from exc
 
 
-def _read_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
+def read_yaml_mapping(path: Path, what: str) -> tuple[dict[str, Any], str]:
     """A YAML mapping and its text; unreadable, corrupt or not a mapping → RunFolderError."""
     try:
         text = path.read_text()
@@ -191,7 +88,7 @@ def read_metrics(path: Path, variant: str, episodes: int | None = None) -> dict[
     A file cut short (a row with fewer fields, seeds with different numbers of episodes, or
     fewer than ``episodes`` per seed) or not readable as CSV is refused, naming it.
     """
-    _need(path, "training metrics")
+    require_file(path, "training metrics")
     try:
         rows = _read_metric_rows(path, variant)
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
@@ -383,147 +280,3 @@ def read_learning_vs_rule(path: Path, evals: dict[int, GreedyEval]) -> dict[str,
             f"{path}: learning_vs_rule lists another number of seeds than 'seeds' ({len(evals)})"
         )
     return rec
-
-
-#: The learning-free references of ``references.json``, without and with the visit memory.
-RULE_REFERENCES = ("rule", "rule_memory")
-
-
-def _learner_episodes(folder: Path) -> int | None:
-    """``episodes`` of a learner's own ``config.yaml`` (None when the folder has none)."""
-    path = folder / "config.yaml"
-    if not path.is_file():
-        return None
-    config, _ = _read_yaml(path, "the learner's resolved config")
-    episodes = config.get("episodes")
-    if episodes is not None and not isinstance(episodes, int):
-        raise RunFolderError(f"{path}: episodes must be an integer, got {episodes!r}")
-    return episodes
-
-
-def _episodes_done(folder: Path) -> int | None:
-    """What ``checkpoints/progress.json`` records (None: no readable record)."""
-    path = folder / "checkpoints" / "progress.json"
-    try:
-        done = json.loads(path.read_text()).get("episodes_done")
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
-        return None
-    return done if isinstance(done, int) else None
-
-
-def unfinished_reason(folder: Path) -> str:
-    """Why a learner's folder (``train/<variant>``, without ``eval.json``) is not reportable."""
-    if not folder.is_dir():
-        return "not trained to the end: not started"
-    done = _episodes_done(folder)
-    try:
-        episodes = _learner_episodes(folder)
-    except RunFolderError:
-        episodes = None
-    if done is None:
-        return "not trained to the end: no episode checkpointed"
-    of = f" of {episodes}" if episodes is not None else ""
-    return f"not trained to the end: {done}{of} episodes"
-
-
-#: What the report suggests for learners that are missing.
-RESUME_HINT = (
-    "`uavnav compare MAP --out DIR --resume` (with the run's options) trains what is missing"
-)
-
-
-def expected_learners(manifest: dict[str, Any], train: Path) -> list[str]:
-    """The learners of a compare run: those its manifest lists (``variants``) and any other
-    ``train/<variant>/`` folder, in report order."""
-    listed = manifest.get("variants")
-    names = set(listed) if isinstance(listed, list) else set()
-    if train.is_dir():
-        names |= {p.name for p in train.iterdir() if p.is_dir()}
-    return learner_order(sorted(str(n) for n in names))
-
-
-def _whole(path: Path, read: Callable[..., T], *args: Any) -> T:
-    """``read(path, *args)``, with any shape a record should not have (a number where a list
-    belongs, a missing key deeper down) refused as a RunFolderError naming the file."""
-    try:
-        return read(path, *args)
-    except RunFolderError:
-        raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-        raise RunFolderError(
-            f"{path} is truncated or corrupt (see docs/run-folder.md): {exc!r}"
-        ) from exc
-
-
-def load_run(run_dir: str | Path) -> RunData:
-    """Read and check every file of a compare run.
-
-    A learner without ``eval.json`` (not trained to the end), or trained but never flown, is
-    listed in :attr:`RunData.missing` instead of refused, so a killed comparison can still be
-    reported; a run with no finished learner at all is refused. Files that exist must be whole:
-    a corrupt manifest, config, metrics, evaluation or flight file is refused, naming it.
-    """
-    root = Path(run_dir)
-    if not root.is_dir():
-        raise RunFolderError(f"run folder {root} does not exist or is not a folder")
-    manifest = read_json(root / "manifest.json", "run manifest")
-    if not isinstance(manifest, dict):
-        raise RunFolderError(f"{root / 'manifest.json'} must hold a JSON object (run manifest)")
-    config_path = _need(root / "config.yaml", "resolved config")
-    config, config_text = _read_yaml(config_path, "resolved config")
-    map_path = _need(root / "map.npz", "map saved by the compare run")
-    try:
-        grid = GridMap.load(map_path, name=(manifest.get("map") or {}).get("name"))
-    except MapError as exc:
-        raise RunFolderError(f"{map_path}: {exc}") from exc
-    references = _whole(root / "references.json", read_references)
-    train = root / "train"
-    names = expected_learners(manifest, train)
-    if not names:
-        _need(train, "folder")
-        raise RunFolderError(f"{train} holds no learner folder (train/<variant>/ expected)")
-    learners: dict[str, LearnerRun] = {}
-    missing: dict[str, str] = {}
-    for name in names:
-        folder = train / name
-        if not (folder / "eval.json").is_file():
-            missing[name] = unfinished_reason(folder)
-            continue
-        metrics = read_metrics(folder / "metrics.csv", name, _learner_episodes(folder))
-        evals = _whole(folder / "eval.json", read_eval, grid)
-        if set(evals) != set(metrics):
-            raise RunFolderError(
-                f"{folder}: eval.json has seeds {sorted(evals)}, metrics.csv {sorted(metrics)}; "
-                "one of them is truncated or from another run"
-            )
-        flight_path = root / "flight" / f"{name}.json"
-        if flight_path.exists():
-            flights = _whole(flight_path, read_flights)
-        elif any(e.success for e in evals.values()):
-            missing[name] = f"trained but not flown: flight/{name}.json is absent"
-            continue
-        else:
-            flights = []
-        learners[name] = LearnerRun(
-            name=name,
-            metrics=metrics,
-            evals=evals,
-            flights=flights,
-            learning_vs_rule=_whole(folder / "eval.json", read_learning_vs_rule, evals),
-        )
-    if not learners:
-        listed = ", ".join(f"{n} ({why})" for n, why in missing.items())
-        raise RunFolderError(
-            f"{root} has no learner trained to the end, nothing to report: {listed}; {RESUME_HINT}"
-        )
-    return RunData(
-        root=root,
-        grid=grid,
-        manifest=manifest,
-        config=config,
-        config_text=config_text,
-        references=references,
-        learners=learners,
-        rule=_whole(root / "references.json", read_rule_references),
-        missing=missing,
-    )

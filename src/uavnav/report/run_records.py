@@ -1,0 +1,125 @@
+"""The typed records a finished compare run folder yields: what the report draws and counts.
+
+These are plain frozen dataclasses, with no reading in them, so that figures, the viewer, the
+animation and the summary depend only on what a run holds, not on how its files are parsed
+(:mod:`uavnav.report.run_files` parses each file, :mod:`uavnav.report.run_folder` the folder).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavnav.maps import GridMap
+
+#: The numeric per-episode curves of ``metrics.csv``.
+CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
+
+
+@dataclass(frozen=True)
+class SeedMetrics:
+    """One seed's training log: every column of ``metrics.csv`` as an array over episodes."""
+
+    seed: int
+    episode: np.ndarray
+    """Episode labels as written, sorted ascending (int)."""
+    columns: dict[str, np.ndarray]
+    """``reward, steps, loss, epsilon, success, success_rate, mean_q`` (float, NaN kept)."""
+
+    @property
+    def n_episodes(self) -> int:
+        """Episodes this seed logged (a finished run: the same for every seed)."""
+        return len(self.episode)
+
+
+@dataclass(frozen=True)
+class GreedyEval:
+    """One seed's greedy roll-out from ``eval.json``."""
+
+    seed: int
+    success: bool
+    steps: int
+    outcome: str
+    path: np.ndarray
+    """Visited cells (n, 3), start inclusive."""
+    greedy_actions: np.ndarray
+    """(R, C, A) action index per cell, −1 on obstacles."""
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One flown path from ``flight/<variant>.json``; positions in metres, times in seconds."""
+
+    seed: int
+    grid_path: np.ndarray
+    waypoints_cells: np.ndarray
+    planned_length_cells: float
+    rmse_m: float
+    t: np.ndarray
+    reference: np.ndarray
+    flown: np.ndarray
+    record: dict[str, Any]
+    """The record as read (every other documented field)."""
+
+
+@dataclass(frozen=True)
+class LearnerRun:
+    """Everything one learner left in the run folder."""
+
+    name: str
+    metrics: dict[int, SeedMetrics]
+    evals: dict[int, GreedyEval]
+    flights: list[Flight]
+    learning_vs_rule: dict[str, Any] | None = None
+    """``eval.json``'s ``learning_vs_rule`` for a tie-break learner (rule agreement, the network
+    alone at δ = 0, the δ probe); None for other learners and runs written before it existed."""
+
+    @property
+    def seeds(self) -> list[int]:
+        """The learner's seeds, ascending: the order of every per-seed list in the report."""
+        return sorted(self.metrics)
+
+    def representative_seed(self) -> int:
+        """The seed drawn in single-seed views: the first that flew, else the first evaluated."""
+        flown = sorted({f.seed for f in self.flights})
+        if flown:
+            return flown[0]
+        ok = sorted(s for s, e in self.evals.items() if e.success)
+        return ok[0] if ok else sorted(self.evals)[0]
+
+    def flight(self, seed: int) -> Flight | None:
+        """The seed's flight; None when its greedy path never reached the goal (nothing flown)."""
+        return next((f for f in self.flights if f.seed == seed), None)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A planner reference from ``references.json`` (grid cells / grid units)."""
+
+    steps: int
+    length: float
+    waypoints: np.ndarray
+
+
+@dataclass(frozen=True)
+class RunData:
+    """A compare run, validated: the learners trained to the end, and those that are not."""
+
+    root: Path
+    grid: GridMap
+    manifest: dict[str, Any]
+    config: dict[str, Any]
+    config_text: str
+    references: dict[str, Reference]
+    learners: dict[str, LearnerRun]
+    rule: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """``references.json``'s ``rule`` and ``rule_memory``: the learning-free rule's greedy
+    roll-out (``success``, ``steps``, ``outcome``; ``length`` and ``waypoints`` when it arrives)
+    without and with the visit memory. Empty for runs written before they were recorded."""
+    missing: dict[str, str] = field(default_factory=dict)
+    """Learners the run lists (manifest ``variants``) or began, but that have no ``eval.json``
+    (or were never flown), with why: name → ``"not trained to the end (40 of 100 episodes)"``.
+    The report shows them and leaves them out of every table, figure and claim."""
