@@ -26,6 +26,7 @@ from uavnav.io import atomic_path
 from uavnav.maps import MOVES, GridMap
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
+from uavnav.report.paper_claims import PAPER_LENGTH_CELLS
 from uavnav.report.run_records import CURVES, LearnerRun, RunData
 from uavnav.report.style import (
     DPI,
@@ -36,7 +37,6 @@ from uavnav.report.style import (
     START_COLOR,
     learner_color,
 )
-from uavnav.report.summary import PAPER_LENGTH_CELLS
 from uavnav.report.voxels import exposed_faces, footprint_height
 
 #: Panel title and y label of each training curve.

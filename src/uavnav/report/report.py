@@ -15,20 +15,18 @@ from uavnav.io import write_text
 from uavnav.report.animation import write_animation
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import write_figures
+from uavnav.report.learner_estimates import DEFINITIONS
 from uavnav.report.markdown import to_html
 from uavnav.report.run_files import read_json
 from uavnav.report.run_folder import RESUME_HINT, load_run
 from uavnav.report.run_records import RunData
-from uavnav.report.summary import DEFINITIONS, summarize_run
+from uavnav.report.stats import format_estimate
+from uavnav.report.summary import summarize_run
 from uavnav.report.viewer import write_viewer
 
 
 def _est(entry: dict[str, Any], digits: int = 2, scale: float = 1.0, how: str = "iqm") -> str:
-    e = entry[how]
-    if e["value"] is None:
-        return "n/a"
-    v, lo, hi = (scale * e[k] for k in ("value", "low", "high"))
-    return f"{v:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    return format_estimate(entry[how], digits, scale)
 
 
 def learner_table(summary: dict[str, Any]) -> list[str]:

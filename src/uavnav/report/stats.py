@@ -15,7 +15,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from scipy import stats as sps
@@ -43,6 +43,15 @@ class Estimate:
             "high": clean(self.high),
             "n": self.n,
         }
+
+
+def format_estimate(est: dict[str, Any], digits: int = 2, scale: float = 1.0) -> str:
+    """An :meth:`Estimate.as_dict` as ``value [low, high]`` times ``scale``, ``n/a`` without
+    data: the one way the report's tables and claim sentences write an estimate."""
+    if est["value"] is None:
+        return "n/a"
+    v, lo, hi = (scale * est[k] for k in ("value", "low", "high"))
+    return f"{v:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def _as_runs_by_tasks(scores: np.ndarray | list[float]) -> np.ndarray:

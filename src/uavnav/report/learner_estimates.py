@@ -1,0 +1,194 @@
+"""Every per-learner number of the report: estimates over seeds, with the values behind them.
+
+Each number is an entry with the seeds, the per-seed values and their IQM and mean, each with a
+bootstrap interval (:func:`~uavnav.report.stats.interval_estimate`, the config's resamples and
+confidence, a fresh Generator seeded with ``bootstrap_seed``), so that it can be recomputed from
+``metrics.csv``, ``eval.json`` and ``flight/<variant>.json`` alone. What each number means is
+:data:`DEFINITIONS`; :func:`compare_proposed` sets the proposed learner against each other.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from uavnav.report import stats
+from uavnav.report.config import ReportConfig
+from uavnav.report.run_records import Flight, LearnerRun, RunData
+
+DEFINITIONS: dict[str, str] = {
+    "episodes_to_full_success": "episodes trained until the last W episodes (W = window) all "
+    "succeeded, per seed (metrics.csv `success`); null when never",
+    "final_success_rate": "mean of `success` over each seed's last W episodes",
+    "final_return": "mean of `reward` (unshaped return) over each seed's last W episodes",
+    "greedy_success": "1 when the seed's greedy roll-out (eval.json) reached the goal, else 0",
+    "greedy_steps": "steps of the greedy roll-out, for seeds that reached the goal",
+    "planned_length_cells": "length of the pruned waypoint path (flight json "
+    "`planned_length_cells`), grid units",
+    "flown_length_cells": "length of the flown polyline (flight json `flown`, metres), "
+    "measured in grid units: sum of |Δ((p − origin) / cell_size)|",
+    "tracking_rmse_m": "flight json `rmse_m`, metres",
+    "tracking_max_error_m": "flight json `max_error_m`: the largest distance between flown and "
+    "reference position, metres",
+    "min_clearance_m": "flight json `min_clearance_m`: closest approach of the flown samples "
+    "(control rate) to any obstacle cell (a box), metres; `below_clearance` when under the "
+    "configured flight clearance (`clearance_m`) or outside the map",
+    "rule_agreement": "share of a tie-break learner's greedy moves (at its own δ) that equal the "
+    "learning-free rule's: step to the valid neighbour nearest the goal (eval.json "
+    "`learning_vs_rule`)",
+    "learned_only_success": "1 when the seed's greedy roll-out at δ = 0 (the network's argmax "
+    "alone, no tie-break) reached the goal",
+    "learned_only_steps": "steps of that roll-out, for seeds that reached the goal",
+    "same_path_as_rule": "1 when the seed's greedy path is cell for cell the rule's own path",
+}
+
+_HIGHER_IS_BETTER = {"final_return": True, "flown_length_cells": False}
+
+
+def flown_length_cells(flight: Flight, cell_size: tuple[float, float, float]) -> float:
+    """Length of the flown polyline in grid units (per-axis division by the cell size)."""
+    pts = flight.flown / np.asarray(cell_size)
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def _metric(seeds: list[int], values: list[float], config: ReportConfig) -> dict[str, Any]:
+    kw = dict(resamples=config.resamples, confidence=config.confidence, seed=config.bootstrap_seed)
+    arr = np.array(values, dtype=float)
+    return {
+        "seeds": seeds,
+        "values": [None if math.isnan(v) else float(v) for v in arr],
+        "iqm": stats.interval_estimate(arr, "iqm", **kw).as_dict(),
+        "mean": stats.interval_estimate(arr, "mean", **kw).as_dict(),
+    }
+
+
+def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -> dict[str, Any]:
+    """Every per-learner number of the report, with the per-seed values behind it."""
+    seeds = learner.seeds
+    windows, to_full, final_rate, final_ret = [], [], [], []
+    for seed in seeds:
+        m = learner.metrics[seed]
+        w = min(config.success_window, m.n_episodes)
+        windows.append(w)
+        success = m.columns["success"]
+        reached = stats.episodes_to_full_success(success, w)
+        to_full.append(math.nan if reached is None else float(reached))
+        final_rate.append(float(np.mean(success[-w:])))
+        final_ret.append(float(np.nanmean(m.columns["reward"][-w:])))
+    full = _metric(seeds, to_full, config)
+    reached_count = sum(not math.isnan(v) for v in to_full)
+    if reached_count < len(seeds):  # a censored seed: no honest IQM over all seeds
+        for key in ("iqm", "mean"):
+            full[key] = {"value": None, "low": None, "high": None, "n": 0}
+    full.update(reached=reached_count, of=len(seeds))
+
+    eval_seeds = sorted(learner.evals)
+    ok = [learner.evals[s].success for s in eval_seeds]
+    greedy_steps = [
+        float(learner.evals[s].steps) if learner.evals[s].success else math.nan for s in eval_seeds
+    ]
+    flights = sorted(learner.flights, key=lambda f: f.seed)
+    flight_seeds = [f.seed for f in flights]
+    steps = _metric(eval_seeds, greedy_steps, config)
+    astar, anyangle = run.references["astar"], run.references["anyangle"]
+    flown = _metric(
+        flight_seeds, [flown_length_cells(f, run.grid.cell_size) for f in flights], config
+    )
+    episodes = [learner.metrics[s].n_episodes for s in seeds]
+    out = {
+        "seeds": seeds,
+        "episodes": episodes,
+        "window": windows,
+        "episodes_to_full_success": full,
+        "final_success_rate": _metric(seeds, final_rate, config),
+        "final_return": _metric(seeds, final_ret, config),
+        "greedy_success": _metric(eval_seeds, [float(v) for v in ok], config),
+        "greedy_steps": steps,
+        "astar_steps": astar.steps,
+        "planned_length_cells": _metric(
+            flight_seeds, [f.planned_length_cells for f in flights], config
+        ),
+        "flown_length_cells": flown,
+        "anyangle_length": anyangle.length,
+        "tracking_rmse_m": _metric(flight_seeds, [f.rmse_m for f in flights], config),
+        "flight_safety": flight_safety(flights),
+    }
+    if learner.learning_vs_rule is not None:
+        out.update(learning_vs_rule(run, learner, config))
+    return out
+
+
+def flight_safety(flights: list[Flight]) -> list[dict[str, Any]]:
+    """Per flown seed: RMSE, max error, min clearance, the configured clearance and the marks
+    (None where a flight record predates the field)."""
+    out = []
+    for f in flights:
+        rec = f.record
+        out.append(
+            {
+                "seed": f.seed,
+                "rmse_m": f.rmse_m,
+                "max_error_m": rec.get("max_error_m"),
+                "min_clearance_m": rec.get("min_clearance_m"),
+                "clearance_m": rec.get("clearance_m"),
+                "below_clearance": rec.get("below_clearance"),
+                "collision": rec.get("collision"),
+            }
+        )
+    return out
+
+
+def learning_vs_rule(run: RunData, learner: LearnerRun, config: ReportConfig) -> dict[str, Any]:
+    """How much of a tie-break learner's result is learned: its agreement with the rule, the
+    network alone (δ = 0), whether its path is the rule's, and its greedy success at each probed
+    δ (same networks)."""
+    rec = learner.learning_vs_rule or {}
+    seeds = sorted(learner.evals)
+    alone = {int(r["seed"]): r for r in rec["learned_only"]}
+    rule_cells = run.rule.get("rule", {}).get("cells")
+    same = [
+        float(rule_cells is not None and np.array_equal(learner.evals[s].path, rule_cells))
+        for s in seeds
+    ]
+    return {
+        "tiebreak_delta": rec.get("tiebreak_delta"),
+        "rule_agreement": _metric(seeds, [float(v) for v in rec["rule_agreement"]], config),
+        "learned_only_success": _metric(seeds, [float(alone[s]["success"]) for s in seeds], config),
+        "learned_only_steps": _metric(
+            seeds,
+            [float(alone[s]["steps"]) if alone[s]["success"] else math.nan for s in seeds],
+            config,
+        ),
+        "same_path_as_rule": _metric(seeds, same, config),
+        "delta_probe": [
+            {
+                "delta": p["delta"],
+                "greedy_success": sum(bool(r["success"]) for r in p["seeds"]) / len(p["seeds"]),
+                "greedy_steps": [r["steps"] if r["success"] else None for r in p["seeds"]],
+            }
+            for p in rec["delta_probe"]
+        ],
+    }
+
+
+def _values(entry: dict[str, Any]) -> np.ndarray:
+    return np.array([math.nan if v is None else v for v in entry["values"]], dtype=float)
+
+
+def compare_proposed(learners: dict[str, dict[str, Any]], config: ReportConfig) -> dict[str, Any]:
+    """P(proposed better than each other learner) on final return and on flown path length."""
+    if "proposed" not in learners:
+        return {}
+    kw = dict(resamples=config.resamples, confidence=config.confidence, seed=config.bootstrap_seed)
+    out: dict[str, Any] = {}
+    for name, entry in learners.items():
+        if name == "proposed":
+            continue
+        out[name] = {}
+        for metric, higher in _HIGHER_IS_BETTER.items():
+            x, y = _values(learners["proposed"][metric]), _values(entry[metric])
+            sign = 1.0 if higher else -1.0
+            out[name][metric] = stats.improvement_estimate(sign * x, sign * y, **kw).as_dict()
+    return out

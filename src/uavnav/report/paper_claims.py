@@ -1,0 +1,187 @@
+"""The paper's claims (Drones 2025) checked against a run, each with a verdict and a sentence.
+
+A claim is ``agrees``, ``disagrees`` or ``inconclusive`` (the run cannot test it: too few
+episodes, a learner missing, another map), and its sentence is built from the measured
+per-learner estimates (:mod:`uavnav.report.learner_estimates`), so the report never states a
+verdict without the numbers behind it. :func:`learned_claim` is uavnav's own check of the claim:
+whether proposed's path is learned or the learning-free rule's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from uavnav.report.run_records import RunData
+from uavnav.report.stats import format_estimate
+from uavnav.report.style import PAPER_LEARNERS
+
+#: The paper's claims (Drones 2025): proposed reaches 100 % success after this many episodes …
+PAPER_PROPOSED_EPISODES = 1500
+#: … the other learners are still below 100 % after this many …
+PAPER_OTHERS_EPISODES = 2000
+#: … and the proposed learner's path is the shortest, about this long (grid units, paper's map).
+PAPER_LENGTH_CELLS = 10.72
+#: Relative tolerance for "about 10.72".
+LENGTH_TOLERANCE = 0.05
+
+
+def _claim(claim: str, verdict: str, text: str) -> dict[str, str]:
+    return {"claim": claim, "verdict": verdict, "text": text}
+
+
+def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
+    """The paper's three claims, each with a verdict and a sentence built from measured numbers.
+
+    Verdicts: ``agrees``, ``disagrees``, or ``inconclusive`` where the run cannot test the claim
+    (too few episodes, no proposed learner, no baseline, other map).
+    """
+    claims = []
+    baselines = [n for n in PAPER_LEARNERS if n in learners and n != "proposed"]
+    prop = learners.get("proposed")
+    if prop is None:
+        if "proposed" in run.missing:
+            text = f"The `proposed` learner is missing ({run.missing['proposed']})."
+            return [_claim("all", "inconclusive", text)]
+        return [_claim("all", "inconclusive", "The run has no `proposed` learner.")]
+
+    # 1. proposed reaches 100 % success after 1500 episodes.
+    full = prop["episodes_to_full_success"]
+    n_ep = min(prop["episodes"])
+    c1 = f"proposed reaches 100 % success within {PAPER_PROPOSED_EPISODES} episodes"
+    per_seed = ", ".join("never" if v is None else str(int(v)) for v in full["values"])
+    w = min(prop["window"])
+    if full["reached"] == full["of"]:
+        iqm = full["iqm"]["value"]
+        verdict = "agrees" if iqm <= PAPER_PROPOSED_EPISODES else "disagrees"
+        text = (
+            f"All {full['of']} proposed seeds reached a full {w}-episode window of successes, "
+            f"after an IQM of {format_estimate(full['iqm'], 0)} episodes (per seed: {per_seed}); "
+            f"the paper reports {PAPER_PROPOSED_EPISODES}."
+        )
+    else:
+        verdict = "disagrees" if n_ep >= PAPER_PROPOSED_EPISODES else "inconclusive"
+        text = (
+            f"{full['reached']} of {full['of']} proposed seeds reached a full {w}-episode window "
+            f"of successes within {n_ep} episodes (per seed: {per_seed})"
+            + (
+                "."
+                if n_ep >= PAPER_PROPOSED_EPISODES
+                else f", a shorter run than the paper's {PAPER_PROPOSED_EPISODES} episodes."
+            )
+        )
+    claims.append(_claim(c1, verdict, text))
+
+    # 2. the baselines stay below 100 % after 2000 episodes.
+    c2 = f"DQN, DQN-ER and DQN-RS stay below 100 % success after {PAPER_OTHERS_EPISODES} episodes"
+    if not baselines:
+        claims.append(_claim(c2, "inconclusive", "The run has none of dqn, dqn-er, dqn-rs."))
+    else:
+        parts, verdicts = [], []
+        for name in baselines:
+            rate = learners[name]["final_success_rate"]["iqm"]["value"]
+            eps = min(learners[name]["episodes"])
+            parts.append(
+                f"{name} ends at {100 * rate:.0f} % (IQM over the last "
+                f"{min(learners[name]['window'])} episodes, after {eps} episodes)"
+            )
+            if rate >= 1.0:
+                verdicts.append("disagrees")
+            elif eps >= PAPER_OTHERS_EPISODES:
+                verdicts.append("agrees")
+            else:
+                verdicts.append("inconclusive")
+        verdict = (
+            "disagrees"
+            if "disagrees" in verdicts
+            else ("agrees" if all(v == "agrees" for v in verdicts) else "inconclusive")
+        )
+        text = "; ".join(parts) + "."
+        if verdict == "inconclusive":
+            text += f" The run is shorter than the paper's {PAPER_OTHERS_EPISODES} episodes."
+        absent = [n for n in PAPER_LEARNERS if n in run.missing and n != "proposed"]
+        if absent:
+            text += f" Missing (not in this check): {', '.join(absent)}."
+            verdict = "inconclusive" if verdict == "agrees" else verdict
+        claims.append(_claim(c2, verdict, text))
+
+    # 3. proposed flies the shortest path, about 10.72 grid units.
+    c3 = "proposed gives the shortest path among the paper's learners"
+    lengths = {  # the paper's four only: proposed-plus and the ablations are not its claim
+        n: e["planned_length_cells"]["iqm"]["value"]
+        for n, e in learners.items()
+        if n in PAPER_LEARNERS and e["planned_length_cells"]["iqm"]["value"] is not None
+    }
+    if "proposed" not in lengths or len(lengths) < 2:
+        claims.append(
+            _claim(c3, "inconclusive", "Too few learners reached the goal to compare lengths.")
+        )
+    else:
+        others = {n: v for n, v in lengths.items() if n != "proposed"}
+        best_other = min(others, key=others.get)  # type: ignore[arg-type]
+        mine, theirs = lengths["proposed"], others[best_other]
+        relation = (
+            "shorter than" if mine < theirs else ("tied with" if mine == theirs else "longer than")
+        )
+        text = (
+            f"Proposed's waypoint path is {mine:.2f} grid units (IQM), {relation} the "
+            f"shortest other learner, {best_other}, at {theirs:.2f}."
+        )
+        verdict = "agrees" if mine < theirs else "disagrees"
+        absent = [n for n in run.missing if n in PAPER_LEARNERS]
+        if absent and verdict == "agrees":  # a missing learner might fly shorter
+            text += f" Missing (not compared): {', '.join(absent)}."
+            verdict = "inconclusive"
+        claims.append(_claim(c3, verdict, text))
+    c4 = f"proposed's path is about {PAPER_LENGTH_CELLS} grid units (paper's map)"
+    length = lengths.get("proposed")
+    if length is None:
+        claims.append(_claim(c4, "inconclusive", "No proposed seed flew a path."))
+    else:
+        rel = (length - PAPER_LENGTH_CELLS) / PAPER_LENGTH_CELLS
+        anyangle = run.references["anyangle"].length
+        text = (
+            f"Measured {length:.2f} grid units, {100 * rel:+.1f} % from {PAPER_LENGTH_CELLS} "
+            f"(any-angle reference on this map: {anyangle:.2f})."
+        )
+        if run.grid.name != "paper":
+            claims.append(
+                _claim(
+                    c4,
+                    "inconclusive",
+                    text + f" This run's map is {run.grid.name!r}, not "
+                    "the paper's, so the figure does not apply.",
+                )
+            )
+        else:
+            close = abs(rel) <= LENGTH_TOLERANCE
+            claims.append(_claim(c4, "agrees" if close else "disagrees", text))
+    claims.append(learned_claim(run, prop))
+    return claims
+
+
+def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:
+    """Not the paper's claim but the test of it: is proposed's greedy path its own, or the path
+    the learning-free rule (nearest valid neighbour) takes without any learning?"""
+    claim = "proposed's greedy path is learned, not the learning-free rule's (uavnav check)"
+    rule = run.rule.get("rule")
+    if rule is None or "same_path_as_rule" not in prop:
+        return _claim(claim, "inconclusive", "The run did not record the rule's roll-out.")
+    n = len(prop["seeds"])
+    ok = sum(v == 1.0 for v in prop["greedy_success"]["values"])
+    same = sum(v == 1.0 for v in prop["same_path_as_rule"]["values"])
+    alone = sum(v == 1.0 for v in prop["learned_only_success"]["values"])
+    agree = prop["rule_agreement"]["iqm"]["value"]
+    rule_text = (
+        f"the rule alone reaches the goal in {rule['steps']} steps"
+        if rule["success"]
+        else f"the rule alone never arrives ({rule['outcome']} after {rule['steps']} steps)"
+    )
+    text = (
+        f"{same} of {n} proposed seeds fly cell for cell the rule's path; {rule_text}; "
+        f"{100 * agree:.0f} % of proposed's greedy moves (IQM over seeds, δ = "
+        f"{prop['tiebreak_delta']}) are the rule's; the network alone (δ = 0) reaches the goal in "
+        f"{alone} of {n} seeds."
+    )
+    if ok == 0:
+        return _claim(claim, "inconclusive", text + " No proposed seed reached the goal.")
+    return _claim(claim, "disagrees" if same == ok else "agrees", text)
