@@ -87,5 +87,5 @@ def test_no_module_imports_a_higher_layer() -> None:
 def test_the_check_sees_lazy_imports(tmp_path: Path) -> None:
     """A function-level import counts as much as one at the top."""
     path = tmp_path / "lazy.py"
-    path.write_text("def f():\n    from uavnav.report.figures import save_figure\n")
-    assert _imports(path) == [("uavnav.report.figures", 2)]
+    path.write_text("def f():\n    from uavnav.report.png_figure import save_figure\n")
+    assert _imports(path) == [("uavnav.report.png_figure", 2)]

@@ -7,7 +7,7 @@ import pytest
 
 from uavnav.maps import GridMap
 from uavnav.report.animation import GRAVITY, frame_arms, thrust_axes
-from uavnav.report.figures import policy_cells
+from uavnav.report.learner_views import policy_cells
 from uavnav.report.markdown import to_html
 from uavnav.report.run_records import Flight
 from uavnav.report.style import EXTRA_COLORS, PALETTE, learner_color, learner_order

@@ -182,7 +182,8 @@ def test_malformed_files_are_refused_before_drawing(tmp_path: Path):
 
 
 def test_a_learner_that_never_flew_is_reported_as_such(tmp_path: Path):
-    from uavnav.report.figures import plot_learner_views, plot_lengths
+    from uavnav.report.learner_views import plot_learner_views
+    from uavnav.report.path_figures import plot_lengths
     from uavnav.report.summary import summarize_run
 
     root = write_run(tmp_path / "run", fail=(("dqn", 0), ("dqn", 1)))
