@@ -7,6 +7,7 @@ trajectories share a legend group, so one click on the legend shows or hides tha
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import plotly.graph_objects as go
@@ -26,6 +27,11 @@ def trace_names(run: RunData) -> list[str]:
             f"{name} flown (seed {f.seed})" for f in sorted(learner.flights, key=lambda f: f.seed)
         ]
     return names
+
+
+def _path_trace(points: np.ndarray, **style: Any) -> go.Scatter3d:
+    """A path through metric points (n, 3): every reference, grid path and flight is one."""
+    return go.Scatter3d(x=points[:, 0], y=points[:, 1], z=points[:, 2], **style)
 
 
 def build_viewer(run: RunData) -> go.Figure:
@@ -77,10 +83,8 @@ def build_viewer(run: RunData) -> go.Figure:
     for name, p, note, dash, width in drawn:
         style = REFERENCES[name]
         fig.add_trace(
-            go.Scatter3d(
-                x=p[:, 0],
-                y=p[:, 1],
-                z=p[:, 2],
+            _path_trace(
+                p,
                 mode="lines+markers",
                 name=f"{style['label']} {note}",
                 line=dict(color=style["color"], width=width, dash=dash),
@@ -91,12 +95,9 @@ def build_viewer(run: RunData) -> go.Figure:
         color = learner_color(name)
         for seed in sorted(learner.evals):
             ev = learner.evals[seed]
-            p = grid.to_metric(ev.path)
             fig.add_trace(
-                go.Scatter3d(
-                    x=p[:, 0],
-                    y=p[:, 1],
-                    z=p[:, 2],
+                _path_trace(
+                    grid.to_metric(ev.path),
                     mode="lines+markers",
                     name=f"{name} grid path (seed {seed})",
                     legendgroup=name,
@@ -108,10 +109,8 @@ def build_viewer(run: RunData) -> go.Figure:
             )
         for f in sorted(learner.flights, key=lambda f: f.seed):
             fig.add_trace(
-                go.Scatter3d(
-                    x=f.flown[:, 0],
-                    y=f.flown[:, 1],
-                    z=f.flown[:, 2],
+                _path_trace(
+                    f.flown,
                     mode="lines",
                     name=f"{name} flown (seed {f.seed})",
                     legendgroup=name,
