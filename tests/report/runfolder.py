@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from uavnav.maps import MOVES, GridMap
+from uavnav.runs import METRIC_COLUMNS
 
 
 def tiny_map() -> GridMap:
@@ -168,18 +169,18 @@ def write_run(
                 history.append(int(success[e]))
                 loss = "nan" if e < 3 else f"{rng.uniform(0.1, 1.0) / (1 + e):.6f}"
                 rows.append(
-                    [
-                        name,
-                        seed,
-                        e,
-                        f"{rng.normal(success[e] * 10 - 3, 1):.4f}",
-                        int(rng.integers(8, 40)),
-                        loss,
-                        f"{eps[e]:.4f}",
-                        int(success[e]),
-                        f"{np.mean(history[-100:]):.4f}",
-                        f"{rng.normal(2 + e / 10, 0.3):.4f}",
-                    ]
+                    {
+                        "variant": name,
+                        "seed": seed,
+                        "episode": e,
+                        "reward": f"{rng.normal(success[e] * 10 - 3, 1):.4f}",
+                        "steps": int(rng.integers(8, 40)),
+                        "loss": loss,
+                        "epsilon": f"{eps[e]:.4f}",
+                        "success": int(success[e]),
+                        "success_rate": f"{np.mean(history[-100:]):.4f}",
+                        "mean_q": f"{rng.normal(2 + e / 10, 0.3):.4f}",
+                    }
                 )
             failed = (name, seed) in fail
             path = good_path[:3] if failed else good_path
@@ -196,21 +197,8 @@ def write_run(
             if not failed:
                 flights.append(flight_record(grid, name, seed, path, rng))
         with (folder / "metrics.csv").open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(
-                [
-                    "variant",
-                    "seed",
-                    "episode",
-                    "reward",
-                    "steps",
-                    "loss",
-                    "epsilon",
-                    "success",
-                    "success_rate",
-                    "mean_q",
-                ]
-            )
+            writer = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)  # the columns runs write
+            writer.writeheader()
             writer.writerows(rows)
         eval_doc = {
             "variant": name,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -97,27 +98,35 @@ def test_a_run_without_any_finished_learner_is_refused(tmp_path: Path) -> None:
     assert "--resume" in message
 
 
-def _cut(path: Path, keep: int) -> None:
-    text = path.read_text()
-    path.write_text(text[:keep])
+def _cut_mid_row(text: str) -> str:
+    return text[: text.rindex("\n", 0, len(text) // 2) + 12]  # a few characters into a row
 
 
-def test_a_metrics_csv_cut_mid_row_is_named(tmp_path: Path) -> None:
+def _cut_at_a_row(text: str) -> str:
+    return "".join(text.splitlines(keepends=True)[:-5])
+
+
+def _without_seed_1(text: str) -> str:
+    return "".join(line for line in text.splitlines(keepends=True) if ",1," not in line[:8])
+
+
+@pytest.mark.parametrize(
+    ("learner", "edit", "pattern"),
+    [
+        ("proposed", _cut_mid_row, r"proposed/metrics\.csv line \d+ has \d+ fields"),
+        ("proposed", _cut_at_a_row, r"seed 0: 30, seed 1: 25"),
+        ("dqn", _without_seed_1, r"eval\.json has seeds \[0, 1\], metrics\.csv \[0\]"),
+    ],
+    ids=["cut-mid-row", "cut-at-a-row", "a-seed-of-eval-json-missing"],
+)
+def test_a_cut_metrics_csv_is_named(
+    tmp_path: Path, learner: str, edit: Callable[[str], str], pattern: str
+) -> None:
+    """A metrics.csv cut short, or lacking a seed that eval.json has, is refused, naming why."""
     root = write_run(tmp_path / "run")
-    path = root / "train" / "proposed" / "metrics.csv"
-    text = path.read_text()
-    cut = text.rindex("\n", 0, len(text) // 2) + 12  # a few characters into a row
-    _cut(path, cut)
-    with pytest.raises(RunFolderError, match=r"proposed/metrics\.csv line \d+ has \d+ fields"):
-        load_run(root)
-
-
-def test_a_metrics_csv_cut_at_a_row_is_named(tmp_path: Path) -> None:
-    root = write_run(tmp_path / "run")
-    path = root / "train" / "proposed" / "metrics.csv"
-    lines = path.read_text().splitlines(keepends=True)
-    path.write_text("".join(lines[:-5]))
-    with pytest.raises(RunFolderError, match=r"seed 0: 30, seed 1: 25"):
+    path = root / "train" / learner / "metrics.csv"
+    path.write_text(edit(path.read_text()))
+    with pytest.raises(RunFolderError, match=pattern):
         load_run(root)
 
 
@@ -125,15 +134,6 @@ def test_metrics_shorter_than_the_learner_config_are_named(tmp_path: Path) -> No
     root = write_run(tmp_path / "run", episodes=30)
     (root / "train" / "dqn" / "config.yaml").write_text("episodes: 40\n")
     with pytest.raises(RunFolderError, match=r"dqn/metrics\.csv .*30 episodes per seed.* 40"):
-        load_run(root)
-
-
-def test_metrics_without_a_seed_of_eval_json_are_named(tmp_path: Path) -> None:
-    root = write_run(tmp_path / "run")
-    path = root / "train" / "dqn" / "metrics.csv"
-    lines = path.read_text().splitlines(keepends=True)
-    path.write_text("".join(line for line in lines if ",1," not in line[:8]))
-    with pytest.raises(RunFolderError, match=r"eval\.json has seeds \[0, 1\], metrics\.csv \[0\]"):
         load_run(root)
 
 
