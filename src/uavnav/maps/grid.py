@@ -25,6 +25,7 @@ from scipy import ndimage
 
 from uavnav.errors import MapError, UnreachableGoalError
 from uavnav.io import atomic_path
+from uavnav.maps.files import describe_bytes, error_detail, read_bytes
 
 Cell = tuple[int, int, int]
 
@@ -117,17 +118,6 @@ NPZ_KEYS = {
 NPZ_REQUIRED = ("occupancy", "start", "goal")
 
 
-def describe_bytes(head: bytes) -> str:
-    """How the first bytes of a file that should be binary look, for an error message."""
-    try:
-        text = head.decode("utf-8")
-    except UnicodeDecodeError as exc:  # a character cut at the end of ``head`` is fine
-        text = head[: exc.start].decode("utf-8") if exc.start >= len(head) - 3 else ""
-    if text and all(c.isprintable() or c in "\t\r\n" for c in text):
-        return f"it is a text file starting {text[:40]!r}"
-    return f"it starts with bytes {head[:16]!r}"
-
-
 def read_npy_header(handle: object, where: str) -> tuple[tuple[int, ...], np.dtype]:
     """(shape, dtype) from the header of a ``.npy`` stream, which is left at the data."""
     try:
@@ -183,7 +173,7 @@ def _npz_member(zf: zipfile.ZipFile, member: str, key: str, path: Path) -> np.nd
     except MapError:
         raise
     except Exception as exc:  # zipfile, zlib and numpy raise several types for corrupt data
-        detail = " ".join(str(exc).split()) or type(exc).__name__
+        detail = error_detail(exc)
         raise MapError(f"{where} cannot be read (truncated or corrupt archive): {detail}") from None
 
 
@@ -326,17 +316,9 @@ class GridMap:
         Each array's header is checked (dtype, shape, size) before its data is read, so a
         huge, pickled or mistyped array is refused without being loaded."""
         path = Path(path)
-        if os.path.isdir(path):
-            raise MapError(f"map file {path} is a folder, not a .npz file")
-        if not os.path.isfile(path):
-            raise MapError(f"map file {path} does not exist")
-        try:
-            with open(path, "rb") as handle:
-                head = handle.read(64)
-        except OSError as exc:
-            raise MapError(f"map file {path} cannot be read: {exc.strerror or exc}") from None
-        if not head:
-            raise MapError(f"map file {path} is empty (0 bytes); expected a .npz archive")
+        head = read_bytes(
+            path, f"map file {path}", 64, what="a .npz file", expected="a .npz archive"
+        )
         if head.startswith(b"\x93NUMPY"):
             raise MapError(
                 f"map file {path} holds a single .npy array, not a .npz archive; rename it to "
@@ -350,7 +332,7 @@ class GridMap:
         try:
             zf = zipfile.ZipFile(path)
         except Exception as exc:  # BadZipFile, OSError, ValueError, EOFError...
-            detail = " ".join(str(exc).split()) or type(exc).__name__
+            detail = error_detail(exc)
             raise MapError(
                 f"map file {path} is a truncated or corrupt .npz archive: {detail}"
             ) from None
@@ -392,20 +374,3 @@ class GridMap:
             "cell_size": list(self.cell_size),
             "origin": list(self.origin),
         }
-
-
-def read_head(path: str | os.PathLike[str], where: str, limit: int) -> bytes:
-    """The first ``limit`` bytes of a map file, or a MapError naming ``where``: a folder, a
-    missing, unreadable or empty file."""
-    if os.path.isdir(path):
-        raise MapError(f"{where} is a folder, not a file")
-    if not os.path.isfile(path):
-        raise MapError(f"{where} does not exist")
-    try:
-        with open(path, "rb") as handle:
-            head = handle.read(limit)
-    except OSError as exc:
-        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
-    if not head:
-        raise MapError(f"{where} is empty (0 bytes)")
-    return head

@@ -38,9 +38,9 @@ from typing import Literal, NamedTuple
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from uavnav.config import read_text, safe_load_unique
 from uavnav.errors import MapError
-from uavnav.maps.grid import check_size, describe_bytes
+from uavnav.maps.files import check_file, describe_bytes, error_detail, read_yaml_mapping
+from uavnav.maps.grid import check_size
 
 #: File suffixes read as images (a folder of slices keeps only these).
 IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".bmp", ".gif", ".jpg", ".jpeg", ".tif", ".tiff")
@@ -50,18 +50,9 @@ ROS_OPTIONAL_KEYS = ("mode",)
 
 
 # -- reading pixels -----------------------------------------------------------------------------
-def _detail(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
 def _open(path: Path) -> Image.Image:
     """Open lazily (header only); every failure names the file."""
-    if os.path.isdir(path):
-        raise MapError(f"image file {path} is a folder, not an image file")
-    if not os.path.isfile(path):
-        raise MapError(f"image file {path} does not exist")
-    if path.stat().st_size == 0:
-        raise MapError(f"image file {path} is empty (0 bytes)")
+    check_file(path, f"image file {path}", "an image file")
     try:
         with warnings.catch_warnings():
             # A huge image is refused below by check_size, with a clearer message.
@@ -78,7 +69,7 @@ def _open(path: Path) -> Image.Image:
             f"{describe_bytes(head)}"
         ) from None
     except Exception as exc:  # Pillow's plugins raise many types for a corrupt header
-        raise MapError(f"image file {path} is not a readable image: {_detail(exc)}") from None
+        raise MapError(f"image file {path} is not a readable image: {error_detail(exc)}") from None
 
 
 def image_frames(path: str | Path) -> tuple[int, int, int]:
@@ -91,8 +82,9 @@ def image_frames(path: str | Path) -> tuple[int, int, int]:
                 warnings.simplefilter("ignore", UserWarning)
                 pages = int(getattr(im, "n_frames", 1))
         except Exception as exc:  # counting pages walks the file: a cut one fails here
+            detail = error_detail(exc)
             raise MapError(
-                f"image file {path} is truncated or corrupt (counting its pages): {_detail(exc)}"
+                f"image file {path} is truncated or corrupt (counting its pages): {detail}"
             ) from None
     if width < 1 or height < 1:
         raise MapError(f"image file {path} is empty ({width}×{height} pixels)")
@@ -134,7 +126,7 @@ def read_gray(path: str | Path, page: int = 0) -> np.ndarray:
         except Exception as exc:  # Pillow raises OSError, EOFError, ValueError, SyntaxError...
             raise MapError(
                 f"image file {path} cannot be decoded (page {page}; truncated or corrupt?): "
-                f"{_detail(exc)}"
+                f"{error_detail(exc)}"
             ) from None
     if gray.size == 0:
         raise MapError(f"image file {path} is empty (no pixels)")
@@ -244,7 +236,9 @@ def slice_files(source: str | Path | Sequence[str | Path]) -> list[tuple[Path, i
             try:
                 entries = list(path.iterdir())
             except OSError as exc:
-                raise MapError(f"slice folder {path} cannot be listed: {_detail(exc)}") from None
+                raise MapError(
+                    f"slice folder {path} cannot be listed: {error_detail(exc)}"
+                ) from None
             files = sorted(
                 (p for p in entries if p.suffix.lower() in IMAGE_SUFFIXES and os.path.isfile(p)),
                 key=_natural_key,
@@ -336,12 +330,7 @@ def read_ros_yaml(path: str | Path) -> dict[str, object]:
     """The validated keys of a map_server YAML (every problem names the file and the key)."""
     path = Path(path)
     where = f"ROS map file {path}"
-    data = safe_load_unique(read_text(path, where, MapError), where, MapError)
-    if not isinstance(data, dict):
-        raise MapError(f"{where} must hold a mapping of {list(ROS_REQUIRED_KEYS)}")
-    keys = [k for k in data if not isinstance(k, str)]
-    if keys:
-        raise MapError(f"{where}: key {keys[0]!r} must be a string (quote it)")
+    data = read_yaml_mapping(path, where, f"a mapping of {list(ROS_REQUIRED_KEYS)}")
     missing = [k for k in ROS_REQUIRED_KEYS if k not in data]
     if missing:
         raise MapError(f"ROS map file {path} lacks key(s) {missing}")

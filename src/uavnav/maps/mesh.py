@@ -21,7 +21,6 @@ through trimesh, from the ``uavnav[maps]`` extra.
 
 from __future__ import annotations
 
-import os
 import struct
 import warnings
 from pathlib import Path
@@ -31,7 +30,7 @@ import numpy as np
 
 from uavnav.errors import MapError, MapWarning
 from uavnav.maps.extras import require
-from uavnav.maps.grid import describe_bytes
+from uavnav.maps.files import describe_bytes, error_detail, read_bytes
 from uavnav.maps.images import MetricGrid
 from uavnav.maps.ply import read_ply, triangulate
 from uavnav.maps.voxelize import VoxelConfig, VoxelFrame, describe_extent, finish, frame_for
@@ -52,36 +51,18 @@ class Mesh(NamedTuple):
     """(T, 3) int64 indices into ``vertices``."""
 
 
-def _detail(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
-def _read_bytes(path: Path, where: str) -> bytes:
-    if os.path.isdir(path):
-        raise MapError(f"{where} is a folder, not a file")
-    if not os.path.isfile(path):
-        raise MapError(f"{where} does not exist")
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
-    if not raw:
-        raise MapError(f"{where} is empty (0 bytes)")
-    return raw
-
-
 def _floats(tokens: list[bytes], where: str) -> np.ndarray:
     try:
         return np.array([float(t) for t in tokens], dtype=np.float64)
     except ValueError as exc:
-        raise MapError(f"{where}: a coordinate is not a number: {_detail(exc)}") from None
+        raise MapError(f"{where}: a coordinate is not a number: {error_detail(exc)}") from None
 
 
 # -- readers -------------------------------------------------------------------------------------
 def read_stl(path: Path) -> Mesh:
     """An ASCII or binary STL (binary when its size is 84 + 50 × its triangle count)."""
     where = f"STL file {path}"
-    raw = _read_bytes(path, where)
+    raw = read_bytes(path, where)
     if len(raw) >= 84:
         (count,) = struct.unpack("<I", raw[80:84])
         if len(raw) == 84 + 50 * count:
@@ -108,7 +89,7 @@ def read_obj(path: Path) -> Mesh:
     """A Wavefront OBJ: its ``v`` and ``f`` lines (``f`` as ``i``, ``i/t``, ``i/t/n``, ``i//n``,
     negative indices counted from the end); polygons become triangle fans."""
     where = f"OBJ file {path}"
-    raw = _read_bytes(path, where)
+    raw = read_bytes(path, where)
     vertex_tokens: list[bytes] = []
     faces: list[list[int]] = []
     for number, line in enumerate(raw.splitlines(), start=1):
@@ -137,14 +118,16 @@ def read_obj(path: Path) -> Mesh:
 def read_glb(path: Path) -> Mesh:
     """A binary glTF (``.glb``) scene through trimesh, every node's mesh in world coordinates."""
     where = f"glTF file {path}"
-    _read_bytes(path, where)
+    read_bytes(path, where)
     trimesh = require("trimesh", ".glb")
     try:
         loaded = trimesh.load(str(path), file_type="glb", force="mesh", process=False)
         vertices = np.asarray(loaded.vertices, dtype=np.float64).reshape(-1, 3)
         triangles = np.asarray(loaded.faces, dtype=np.int64).reshape(-1, 3)
     except Exception as exc:  # trimesh raises many types for a corrupt file
-        raise MapError(f"{where} cannot be read (truncated or corrupt?): {_detail(exc)}") from None
+        raise MapError(
+            f"{where} cannot be read (truncated or corrupt?): {error_detail(exc)}"
+        ) from None
     if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
         raise MapError(f"{where}: a face refers to a vertex outside the {len(vertices)} vertices")
     return Mesh(vertices, triangles)

@@ -25,7 +25,7 @@ import numpy as np
 
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
-from uavnav.maps.grid import describe_bytes, read_head
+from uavnav.maps.files import describe_bytes, read_bytes
 from uavnav.maps.images import MetricGrid
 from uavnav.maps.voxelize import VoxelConfig, box_cells, describe_extent, finish, frame_for
 
@@ -69,7 +69,7 @@ def check_header(path: Path) -> float:
     """The resolution declared by an OctoMap file's header, after checking the header."""
     suffix = path.suffix.lower()
     where = f"OctoMap file {path}"
-    head = read_head(path, where, MAX_HEADER_BYTES)
+    head = read_bytes(path, where, MAX_HEADER_BYTES)
     magic = MAGIC[suffix].encode()
     if not head.startswith(magic):
         raise MapError(

@@ -13,7 +13,7 @@ import numpy as np
 
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
-from uavnav.maps.grid import describe_bytes, read_head
+from uavnav.maps.files import describe_bytes, error_detail, read_bytes
 
 #: Longest header read (bytes): real headers are a few hundred.
 MAX_HEADER_BYTES = 65536
@@ -22,14 +22,10 @@ FORMATS = ("ascii", "binary_little_endian", "binary_big_endian")
 FACE_LISTS = ("vertex_indices", "vertex_index")
 
 
-def _detail(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
 def check_header(path: Path) -> dict[str, int]:
     """Element name → declared row count, after checking that the file could hold them."""
     where = f"PLY file {path}"
-    head = read_head(path, where, MAX_HEADER_BYTES)
+    head = read_bytes(path, where, MAX_HEADER_BYTES)
     if not head.startswith(b"ply"):
         raise MapError(
             f"{where} is not a PLY file (it must start with 'ply'): {describe_bytes(head)}"
@@ -73,7 +69,9 @@ def read_ply(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     try:
         data = plyfile.PlyData.read(str(path), mmap="c")  # rows without lists: one array read
     except Exception as exc:  # PlyParseError, ValueError, struct errors for corrupt data
-        raise MapError(f"{where} cannot be read (truncated or corrupt?): {_detail(exc)}") from None
+        raise MapError(
+            f"{where} cannot be read (truncated or corrupt?): {error_detail(exc)}"
+        ) from None
     names = [element.name for element in data.elements]
     if "vertex" not in names:
         raise MapError(f"{where} has no 'vertex' element (it has {names})")
@@ -85,7 +83,7 @@ def read_ply(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     try:
         vertices = np.column_stack([np.asarray(vertex[a], dtype=np.float64) for a in "xyz"])
     except (TypeError, ValueError) as exc:
-        raise MapError(f"{where}: vertex x, y, z must be numbers: {_detail(exc)}") from None
+        raise MapError(f"{where}: vertex x, y, z must be numbers: {error_detail(exc)}") from None
     if "face" not in names or counts.get("face", 0) == 0:
         return vertices, None
     face = data["face"]
@@ -104,7 +102,7 @@ def triangulate(polygons: object, n_vertices: int, where: str) -> np.ndarray:
     try:
         polys = [np.asarray(p, dtype=np.int64).ravel() for p in polygons]  # type: ignore[attr-defined]
     except (TypeError, ValueError, OverflowError) as exc:
-        raise MapError(f"{where}: face indices must be integers: {_detail(exc)}") from None
+        raise MapError(f"{where}: face indices must be integers: {error_detail(exc)}") from None
     lengths = np.array([len(p) for p in polys], dtype=np.int64)
     short = np.flatnonzero(lengths < 3)
     if len(short):

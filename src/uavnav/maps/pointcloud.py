@@ -9,14 +9,13 @@ dropped. Cell size, bounds, ground and inflation follow :mod:`uavnav.maps.voxeli
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
-from uavnav.maps.grid import describe_bytes
+from uavnav.maps.files import check_file, describe_bytes, error_detail, read_bytes
 from uavnav.maps.images import MetricGrid
 from uavnav.maps.ply import read_ply
 from uavnav.maps.voxelize import VoxelConfig, describe_extent, finish, frame_for, point_cells
@@ -26,19 +25,6 @@ POINT_SUFFIXES = (".ply", ".pcd", ".las", ".laz")
 LAS_CHUNK_POINTS = 2_000_000
 #: A ``.laz`` file may declare at most this many points per byte (LAZ packs a point in a few).
 LAZ_POINTS_PER_BYTE = 16
-
-
-def _detail(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
-def _check_file(path: Path, where: str) -> None:
-    if os.path.isdir(path):
-        raise MapError(f"{where} is a folder, not a file")
-    if not os.path.isfile(path):
-        raise MapError(f"{where} does not exist")
-    if path.stat().st_size == 0:
-        raise MapError(f"{where} is empty (0 bytes)")
 
 
 # -- PCD -----------------------------------------------------------------------------------------
@@ -53,11 +39,7 @@ def read_pcd(path: str | Path) -> np.ndarray:
     """The x, y, z of a PCL ``.pcd`` file (ASCII or binary), (N, 3) float64."""
     path = Path(path)
     where = f"PCD file {path}"
-    _check_file(path, where)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise MapError(f"{where} cannot be read: {exc.strerror or exc}") from None
+    raw = read_bytes(path, where)
     header: dict[str, list[str]] = {}
     at = 0
     while "DATA" not in header:
@@ -121,7 +103,7 @@ def read_pcd(path: str | Path) -> np.ndarray:
         try:
             values = np.array(tokens[: n * per_point], dtype=np.float64)
         except ValueError as exc:
-            raise MapError(f"{where}: a value is not a number: {_detail(exc)}") from None
+            raise MapError(f"{where}: a value is not a number: {error_detail(exc)}") from None
         table = values.reshape(n, per_point)
         return np.column_stack([table[:, first[a]] for a in "xyz"])
     dtype = np.dtype([(f"f{i}", f"<{code}", (count,)) for i, (code, count) in enumerate(columns)])
@@ -140,7 +122,7 @@ def read_las(path: str | Path) -> np.ndarray:
     path = Path(path)
     suffix = path.suffix.lower()
     where = f"LAS file {path}"
-    _check_file(path, where)
+    check_file(path, where)
     laspy = require("laspy", suffix)
     chunks = []
     try:
@@ -166,7 +148,7 @@ def read_las(path: str | Path) -> np.ndarray:
     except MapError:
         raise
     except Exception as exc:  # laspy raises LaspyException, ValueError, struct errors...
-        detail = _detail(exc)
+        detail = error_detail(exc)
         if "LazBackend" in detail or "lazrs" in detail.lower() or "laszip" in detail.lower():
             require("lazrs", suffix)
         raise MapError(f"{where} cannot be read (truncated or corrupt?): {detail}") from None

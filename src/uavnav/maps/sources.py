@@ -79,8 +79,9 @@ from typing import Any
 
 import numpy as np
 
-from uavnav.config import from_dict, read_text, safe_load_unique
+from uavnav.config import from_dict
 from uavnav.errors import MapError, UavnavError
+from uavnav.maps.files import describe_bytes, read_bytes, read_yaml_mapping
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import (
     Cell,
@@ -88,7 +89,6 @@ from uavnav.maps.grid import (
     _as_cell_size,
     _as_origin,
     check_size,
-    describe_bytes,
     dtype_name,
     read_npy_header,
     real_array,
@@ -151,22 +151,15 @@ def load_npy(path: str | Path) -> np.ndarray:
     header before any data is read."""
     path = Path(path)
     where = f"voxel file {path}"
-    if os.path.isdir(path):
-        raise MapError(f"{where} is a folder, not a .npy file")
-    if not os.path.isfile(path):
-        raise MapError(f"{where} does not exist")
+    head = read_bytes(path, where, 64, what="a .npy file", expected="a .npy array")
+    if head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
+        raise MapError(
+            f"{where} is a zip archive (a .npz map?), not a .npy array; rename it to .npz"
+        )
+    if not head.startswith(b"\x93NUMPY"):
+        raise MapError(f"{where} is not a .npy array: {describe_bytes(head)}")
     try:
         with open(path, "rb") as handle:
-            head = handle.read(64)
-            if not head:
-                raise MapError(f"{where} is empty (0 bytes); expected a .npy array")
-            if head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
-                raise MapError(
-                    f"{where} is a zip archive (a .npz map?), not a .npy array; rename it to .npz"
-                )
-            if not head.startswith(b"\x93NUMPY"):
-                raise MapError(f"{where} is not a .npy array: {describe_bytes(head)}")
-            handle.seek(0)
             shape, dtype = read_npy_header(handle, where)
             if len(shape) != 3:
                 raise MapError(
@@ -357,14 +350,7 @@ def _override(grid: GridMap, where: str, ends: Ends | None = None, **changes: An
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    where = f"map file {path}"
-    data = safe_load_unique(read_text(path, where, MapError), where, MapError)
-    if not isinstance(data, dict):
-        raise MapError(f"{where} must hold a mapping (a map spec or a ROS map)")
-    keys = [k for k in data if not isinstance(k, str)]
-    if keys:
-        raise MapError(f"{where}: key {keys[0]!r} must be a string (quote it)")
-    return data
+    return read_yaml_mapping(path, f"map file {path}", "a mapping (a map spec or a ROS map)")
 
 
 def _options(cls: type | None, data: dict[str, Any], where: str) -> Any:
