@@ -12,7 +12,8 @@ from PIL import Image
 from uavnav.cli import main
 from uavnav.errors import ConfigError, MapError
 from uavnav.maps import load_map
-from uavnav.maps.grid import MAX_CELLS, GridMap, check_size
+from uavnav.maps.checks import MAX_CELLS, check_size
+from uavnav.maps.grid import GridMap
 from uavnav.maps.images import load_ros_map, load_slices, read_ros_yaml
 from uavnav.maps.presets import paper
 

@@ -37,7 +37,7 @@ from PIL import Image
 from uavnav.config import read_yaml
 from uavnav.errors import ConfigError, MapError, MapWarning, TrajectoryError
 from uavnav.maps import GridMap, load_map
-from uavnav.maps.grid import MAX_CELLS
+from uavnav.maps.checks import MAX_CELLS
 from uavnav.maps.sources import SOURCES, _option_names
 from uavnav.trajectory.waypoints_file import MAX_COORDINATE_M, read_waypoints
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from uavnav.errors import MapError
-from uavnav.maps.grid import MAX_CELLS, GridMap, check_size
+from uavnav.maps.checks import MAX_CELLS, check_size
+from uavnav.maps.grid import GridMap
 
 
 def _open_grid(shape=(4, 5, 3)) -> np.ndarray:

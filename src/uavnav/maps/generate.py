@@ -32,7 +32,8 @@ import numpy as np
 from scipy import ndimage
 
 from uavnav.errors import ConfigError, MapError, UnreachableGoalError
-from uavnav.maps.grid import Cell, GridMap, check_size
+from uavnav.maps.checks import check_size
+from uavnav.maps.grid import Cell, GridMap
 from uavnav.maps.structures import check_structures, draw_structure
 
 _SIX = ndimage.generate_binary_structure(3, 1)

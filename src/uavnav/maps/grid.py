@@ -4,19 +4,13 @@ Axes are (row, col, altitude). A cell index ``(r, c, a)`` has its centre at metr
 ``origin + (index + 0.5) * cell_size`` with x along rows, y along columns and z along altitude
 (metres). ``True`` in ``occupancy`` means an obstacle.
 
-The ``.npz`` format is public:
-
-- ``occupancy``: bool array of shape (R, C, A), required;
-- ``start``, ``goal``: 3 integers each, required;
-- ``cell_size``: one float, or three for rectangular cells (optional, default 1.0);
-- ``origin``: 3 floats, metric position of the grid corner (optional, default 0).
+A grid is saved and loaded in the public ``.npz`` format of :mod:`uavnav.maps.npz_format`; the
+checks of its values (cells, cell size, origin, the size cap) are :mod:`uavnav.maps.checks`.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,157 +18,16 @@ import numpy as np
 from scipy import ndimage
 
 from uavnav.errors import MapError, UnreachableGoalError
-from uavnav.io import atomic_path
-from uavnav.maps.files import describe_bytes, error_detail, read_bytes
+from uavnav.maps.checks import as_cell, as_cell_size, as_origin, check_size
+from uavnav.maps.npz_format import read_npz, write_npz
 
 Cell = tuple[int, int, int]
-
-#: Largest grid accepted, in cells. The learners keep per-cell tables (one-hot observations, the
-#: greedy action of every free cell, visit counts), so memory grows with the cell count: the cap is
-#: set so that a grid at the cap fits a machine of :data:`MEMORY_BUDGET_GIB`.
-MAX_CELLS = 16_000_000
-#: Memory (GiB) that a grid of :data:`MAX_CELLS` cells is budgeted to take while training.
-MEMORY_BUDGET_GIB = 24
-#: The budget per cell that follows (bytes, about 1.6 KiB).
-BYTES_PER_CELL = MEMORY_BUDGET_GIB * 2**30 / MAX_CELLS
 
 #: The six unit moves, in action order: +row, -row, +col, -col, +altitude, -altitude.
 MOVES = np.array(
     [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.int32
 )
 ACTION_NAMES = ("+row", "-row", "+col", "-col", "+alt", "-alt")
-
-
-def real_array(value: object, name: str, expected: str) -> np.ndarray:
-    """``value`` as an array of real numbers (integers or floats, not bools, strings, objects
-    or complex numbers); anything else raises a :class:`MapError` that says ``expected``."""
-    try:
-        arr = np.asarray(value)
-    except (ValueError, TypeError, OverflowError):  # a ragged list, a mapping, ...
-        raise MapError(f"{name} must be {expected}, got {value!r}") from None
-    if arr.dtype.kind not in "iuf":
-        kind = {"b": "booleans", "U": "strings", "S": "bytes", "O": "Python objects"}.get(
-            arr.dtype.kind, f"dtype {arr.dtype}"
-        )
-        raise MapError(f"{name} must be {expected}, got {kind}: {value!r}")
-    return arr
-
-
-def _as_cell(value: object, name: str) -> Cell:
-    expected = "3 integers (row, col, altitude)"
-    arr = real_array(value, name, expected)
-    if arr.shape != (3,):
-        raise MapError(f"{name} must be {expected}, got {value!r}")
-    if not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
-        raise MapError(f"{name} must be {expected}, got {value!r}")
-    return (int(arr[0]), int(arr[1]), int(arr[2]))
-
-
-def _as_cell_size(value: object) -> tuple[float, float, float]:
-    expected = "one float or three (metres)"
-    arr = np.atleast_1d(real_array(value, "cell_size", expected)).astype(float)
-    if arr.shape == (1,):
-        arr = np.repeat(arr, 3)
-    if arr.shape != (3,):
-        raise MapError(f"cell_size must be {expected}, got {value!r}")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise MapError(f"cell_size must be positive and finite (metres), got {arr.tolist()}")
-    return (float(arr[0]), float(arr[1]), float(arr[2]))
-
-
-def _as_origin(value: object) -> tuple[float, float, float]:
-    expected = "3 finite floats (metres)"
-    arr = real_array(value, "origin", expected).astype(float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise MapError(f"origin must be {expected}, got {value!r}")
-    return (float(arr[0]), float(arr[1]), float(arr[2]))
-
-
-def check_size(shape: tuple[int, ...], what: str = "grid") -> None:
-    """Refuse a grid too large for memory before allocating it."""
-    if len(shape) != 3 or any(int(s) < 1 for s in shape):
-        raise MapError(
-            f"{what} shape must be 3 positive sizes (rows, cols, altitudes), got {shape}"
-        )
-    cells = math.prod(int(s) for s in shape)
-    if cells > MAX_CELLS:
-        raise MapError(
-            f"{what} of shape {tuple(int(s) for s in shape)} has {cells:,} cells, more than the "
-            f"cap of {MAX_CELLS:,}: training keeps per-cell tables budgeted at "
-            f"{MEMORY_BUDGET_GIB} GiB for {MAX_CELLS:,} cells ({BYTES_PER_CELL / 1024:.1f} KiB a "
-            f"cell), so this grid would need about {cells * BYTES_PER_CELL / 2**30:,.1f} GiB; "
-            "downsample it"
-        )
-
-
-#: Keys of the public ``.npz`` format, with what each must hold.
-NPZ_KEYS = {
-    "occupancy": "a bool array (rows, cols, altitudes)",
-    "start": "3 integers (row, col, altitude)",
-    "goal": "3 integers (row, col, altitude)",
-    "cell_size": "one float or three (metres)",
-    "origin": "3 floats (metres)",
-}
-NPZ_REQUIRED = ("occupancy", "start", "goal")
-
-
-def read_npy_header(handle: object, where: str) -> tuple[tuple[int, ...], np.dtype]:
-    """(shape, dtype) from the header of a ``.npy`` stream, which is left at the data."""
-    try:
-        version = np.lib.format.read_magic(handle)  # type: ignore[arg-type]
-        if version == (1, 0):
-            shape, _, dtype = np.lib.format.read_array_header_1_0(handle)  # type: ignore[arg-type]
-        elif version == (2, 0):
-            shape, _, dtype = np.lib.format.read_array_header_2_0(handle)  # type: ignore[arg-type]
-        else:
-            raise MapError(f"{where} uses .npy format version {version}; expected 1.0 or 2.0")
-    except MapError:
-        raise
-    except Exception as exc:  # numpy raises ValueError, EOFError, TypeError, SyntaxError...
-        raise MapError(f"{where} has no valid .npy header: {' '.join(str(exc).split())}") from None
-    if not isinstance(shape, tuple) or any(not isinstance(s, int) or s < 0 for s in shape):
-        raise MapError(f"{where} declares an invalid shape {shape!r}")
-    return shape, dtype
-
-
-def dtype_name(dtype: np.dtype) -> str:
-    """A dtype as a user reads it: ``bool``, ``float64``, ``Python objects``, ``strings``."""
-    if dtype.hasobject:
-        return "Python objects (dtype object)"
-    if dtype.kind in "US":
-        return f"strings (dtype {dtype})"
-    return str(dtype)
-
-
-def _npz_member(zf: zipfile.ZipFile, member: str, key: str, path: Path) -> np.ndarray:
-    """One array of a ``.npz`` archive, checked from its header before the data is read."""
-    where = f"map file {path}: key {key!r}"
-    expected = NPZ_KEYS[key]
-    try:
-        with zf.open(member) as handle:
-            shape, dtype = read_npy_header(handle, where)
-            if key == "occupancy":
-                if len(shape) != 3:
-                    raise MapError(
-                        f"{where} must be {expected}, got a {len(shape)}D array of shape {shape}"
-                    )
-                if dtype != np.bool_:
-                    raise MapError(
-                        f"{where} must be {expected} (True = obstacle), got {dtype_name(dtype)}"
-                    )
-                check_size(shape, where)
-            else:
-                if dtype.kind not in "iuf" or dtype.hasobject:
-                    raise MapError(f"{where} must be {expected}, got {dtype_name(dtype)}")
-                if math.prod(shape) > 3:
-                    raise MapError(f"{where} must be {expected}, got an array of shape {shape}")
-        with zf.open(member) as handle:  # read_array reads the header again
-            return np.lib.format.read_array(handle, allow_pickle=False)
-    except MapError:
-        raise
-    except Exception as exc:  # zipfile, zlib and numpy raise several types for corrupt data
-        detail = error_detail(exc)
-        raise MapError(f"{where} cannot be read (truncated or corrupt archive): {detail}") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,10 +65,10 @@ class GridMap:
         occ = np.ascontiguousarray(occ)
         occ.setflags(write=False)
         object.__setattr__(self, "occupancy", occ)
-        object.__setattr__(self, "cell_size", _as_cell_size(self.cell_size))
-        object.__setattr__(self, "origin", _as_origin(self.origin))
+        object.__setattr__(self, "cell_size", as_cell_size(self.cell_size))
+        object.__setattr__(self, "origin", as_origin(self.origin))
         for label in ("start", "goal"):
-            cell = _as_cell(getattr(self, label), label)
+            cell = as_cell(getattr(self, label), label)
             if not all(0 <= cell[i] < occ.shape[i] for i in range(3)):
                 raise MapError(f"{label} {cell} is outside the grid of shape {occ.shape}")
             if occ[cell]:
@@ -296,18 +149,8 @@ class GridMap:
 
     # -- I/O ------------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the public ``.npz`` format atomically (temporary file, then rename)."""
-        path = Path(path)
-        with atomic_path(path) as tmp, open(tmp, "wb") as handle:
-            np.savez_compressed(
-                handle,
-                occupancy=self.occupancy,
-                start=np.array(self.start, dtype=np.int64),
-                goal=np.array(self.goal, dtype=np.int64),
-                cell_size=np.array(self.cell_size),
-                origin=np.array(self.origin),
-            )
-        return path
+        """Write the public ``.npz`` format (:mod:`~uavnav.maps.npz_format`) atomically."""
+        return write_npz(path, self.occupancy, self.start, self.goal, self.cell_size, self.origin)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], name: str | None = None) -> GridMap:
@@ -316,46 +159,7 @@ class GridMap:
         Each array's header is checked (dtype, shape, size) before its data is read, so a
         huge, pickled or mistyped array is refused without being loaded."""
         path = Path(path)
-        head = read_bytes(
-            path, f"map file {path}", 64, what="a .npz file", expected="a .npz archive"
-        )
-        if head.startswith(b"\x93NUMPY"):
-            raise MapError(
-                f"map file {path} holds a single .npy array, not a .npz archive; rename it to "
-                ".npy and give the start and goal cells"
-            )
-        if not head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
-            raise MapError(
-                f"map file {path} is not a readable .npz archive (a zip of .npy arrays): "
-                f"{describe_bytes(head)}"
-            )
-        try:
-            zf = zipfile.ZipFile(path)
-        except Exception as exc:  # BadZipFile, OSError, ValueError, EOFError...
-            detail = error_detail(exc)
-            raise MapError(
-                f"map file {path} is a truncated or corrupt .npz archive: {detail}"
-            ) from None
-        with zf:
-            members: dict[str, str] = {}
-            for member in zf.namelist():
-                members[member[:-4] if member.endswith(".npy") else member] = member
-            missing = [k for k in NPZ_REQUIRED if k not in members]
-            if missing:
-                raise MapError(
-                    f"map file {path} lacks key(s) {missing}; expected occupancy (bool R×C×A), "
-                    "start (3 ints), goal (3 ints), optional cell_size and origin"
-                )
-            unknown = sorted(set(members) - set(NPZ_KEYS))
-            if unknown or any(not members[k].endswith(".npy") for k in members):
-                bad = unknown or [m for m in members.values() if not m.endswith(".npy")]
-                raise MapError(
-                    f"map file {path} has unknown key(s) {bad}; allowed: occupancy, start, "
-                    "goal, cell_size, origin"
-                )
-            kwargs: dict[str, object] = {
-                key: _npz_member(zf, members[key], key, path) for key in NPZ_KEYS if key in members
-            }
+        kwargs = read_npz(path)
         try:
             return cls(**kwargs, name=name or path.stem)  # type: ignore[arg-type]
         except MapError as exc:

@@ -39,8 +39,8 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from uavnav.errors import MapError
+from uavnav.maps.checks import check_size
 from uavnav.maps.files import check_file, describe_bytes, error_detail, read_yaml_mapping
-from uavnav.maps.grid import check_size
 
 #: File suffixes read as images (a folder of slices keeps only these).
 IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".bmp", ".gif", ".jpg", ".jpeg", ".tif", ".tiff")

@@ -72,7 +72,6 @@ the grid's corner is the bounds' minimum. A metric spec reads, for example::
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -81,18 +80,10 @@ import numpy as np
 
 from uavnav.config import from_dict
 from uavnav.errors import MapError, UavnavError
-from uavnav.maps.files import describe_bytes, read_bytes, read_yaml_mapping
+from uavnav.maps.checks import as_cell, as_cell_size, as_origin, real_array
+from uavnav.maps.files import read_yaml_mapping
 from uavnav.maps.generate import RandomMapConfig, generate
-from uavnav.maps.grid import (
-    Cell,
-    GridMap,
-    _as_cell_size,
-    _as_origin,
-    check_size,
-    dtype_name,
-    read_npy_header,
-    real_array,
-)
+from uavnav.maps.grid import Cell, GridMap
 from uavnav.maps.images import (
     IMAGE_SUFFIXES,
     ROS_REQUIRED_KEYS,
@@ -105,6 +96,7 @@ from uavnav.maps.images import (
     load_slices,
 )
 from uavnav.maps.mesh import MESH_SUFFIXES, Mesh, read_mesh, voxelize_mesh
+from uavnav.maps.npy_format import load_npy
 from uavnav.maps.octomap import OCTOMAP_SUFFIXES, read_octomap, voxelize_leaves
 from uavnav.maps.ply import read_ply
 from uavnav.maps.pointcloud import POINT_SUFFIXES, read_points, voxelize_points
@@ -142,68 +134,13 @@ def _option_names(cls: type | None) -> list[str]:
     return [f.name for f in dataclasses.fields(cls) if f.name not in ("start", "goal")]
 
 
-#: dtype kinds a ``.npy`` voxel array may have: bool, or signed/unsigned integers holding 0/1.
-NPY_KINDS = "biu"
-
-
-def load_npy(path: str | Path) -> np.ndarray:
-    """A ``.npy`` voxel array as bool (R, C, A); shape, dtype and size are checked from the
-    header before any data is read."""
-    path = Path(path)
-    where = f"voxel file {path}"
-    head = read_bytes(path, where, 64, what="a .npy file", expected="a .npy array")
-    if head.startswith((b"PK\x03\x04", b"PK\x05\x06")):
-        raise MapError(
-            f"{where} is a zip archive (a .npz map?), not a .npy array; rename it to .npz"
-        )
-    if not head.startswith(b"\x93NUMPY"):
-        raise MapError(f"{where} is not a .npy array: {describe_bytes(head)}")
-    try:
-        with open(path, "rb") as handle:
-            shape, dtype = read_npy_header(handle, where)
-            if len(shape) != 3:
-                raise MapError(
-                    f"{where} holds a {len(shape)}D array of shape {shape}; expected "
-                    "3D (rows, cols, altitudes)"
-                )
-            if dtype.kind not in NPY_KINDS or dtype.hasobject:
-                raise MapError(
-                    f"{where} has dtype {dtype_name(dtype)}; expected bool or 0/1 integers"
-                )
-            check_size(shape, where)
-            need = math.prod(shape) * dtype.itemsize
-            have = path.stat().st_size - handle.tell()
-            if have < need:
-                raise MapError(
-                    f"{where} is truncated: its header declares {need:,} bytes of data for shape "
-                    f"{shape}, but only {have:,} follow"
-                )
-            handle.seek(0)
-            arr = np.lib.format.read_array(handle, allow_pickle=False)
-    except MapError:
-        raise
-    except Exception as exc:  # OSError, or numpy's ValueError for a corrupt file
-        raise MapError(f"{where} cannot be read: {' '.join(str(exc).split())}") from None
-    if arr.dtype == np.bool_:
-        return arr
-    bad = (arr != 0) & (arr != 1)
-    if bad.any():
-        cell = tuple(int(v) for v in np.argwhere(bad)[0])
-        raise MapError(f"{where} has value {arr[cell]} at cell {cell}; expected only 0 and 1")
-    return arr.astype(bool)
-
-
 def _cell_or_none(value: Any, name: str, where: str) -> Cell | None:
     if value is None:
         return None
-    expected = "3 integers [row, col, altitude]"
     try:
-        arr = real_array(value, name, expected)
+        return as_cell(value, name, "3 integers [row, col, altitude]")
     except MapError as exc:
         raise MapError(f"{where}: {exc}") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not np.all(arr == np.round(arr)):
-        raise MapError(f"{where}: {name} must be {expected}, got {value!r}")
-    return (int(arr[0]), int(arr[1]), int(arr[2]))
 
 
 def _point_or_none(value: Any, name: str, where: str) -> Point | None:
@@ -311,8 +248,8 @@ def _build(
     inflate: float = 0.0,
 ) -> GridMap:
     try:  # checked before metric start/goal use them
-        cell_size = None if cell_size is None else _as_cell_size(cell_size)
-        origin = None if origin is None else _as_origin(origin)
+        cell_size = None if cell_size is None else as_cell_size(cell_size)
+        origin = None if origin is None else as_origin(origin)
     except MapError as err:
         raise MapError(f"{where}: {err}") from None
     start, goal = ends.cells(occupancy, cell_size, origin, where, inflate)

@@ -11,7 +11,7 @@ is the bounds' minimum corner.
   since a cell beyond a solid's face only touches it.
 
 Every step is vectorised over the points or boxes; the grid size is checked
-(:func:`~uavnav.maps.grid.check_size`) before any array of cells is allocated.
+(:func:`~uavnav.maps.checks.check_size`) before any array of cells is allocated.
 
 Inflation grows obstacles by a radius ``R`` (metres): a cell becomes an obstacle when its centre
 lies within ``R`` of an obstacle cell's centre (a Euclidean distance transform, exact for
@@ -28,7 +28,7 @@ import numpy as np
 from scipy import ndimage
 
 from uavnav.errors import MapError
-from uavnav.maps.grid import check_size
+from uavnav.maps.checks import check_size
 from uavnav.maps.images import MetricGrid
 
 #: Cell edge (metres) of a point cloud or mesh when no cell size is given.
