@@ -14,8 +14,9 @@ from uavnav.errors import ConfigError, MapError
 from uavnav.maps import load_map
 from uavnav.maps.checks import MAX_CELLS, check_size
 from uavnav.maps.grid import GridMap
-from uavnav.maps.images import load_ros_map, load_slices, read_ros_yaml
+from uavnav.maps.image_grids import load_slices
 from uavnav.maps.presets import paper
+from uavnav.maps.ros_map import load_ros_map, read_ros_yaml
 
 from .conftest import write_pgm, write_png
 from .test_images import ROS_YAML

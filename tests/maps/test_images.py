@@ -7,14 +7,8 @@ import pytest
 from PIL import Image
 
 from uavnav.errors import MapError
-from uavnav.maps.images import (
-    HeightmapConfig,
-    RosMapConfig,
-    SliceConfig,
-    load_heightmap,
-    load_ros_map,
-    load_slices,
-)
+from uavnav.maps.image_grids import HeightmapConfig, SliceConfig, load_heightmap, load_slices
+from uavnav.maps.ros_map import RosMapConfig, load_ros_map
 
 from .conftest import write_pgm, write_png, write_png_header
 

@@ -1,5 +1,6 @@
 """The checks a map's values pass before a grid is built from them: real-number arrays, cells,
-cell sizes, origins, and the largest grid that fits memory.
+cell sizes, origins, the largest grid that fits memory, and the numbers the readers' options
+hold (fractions of white, altitude counts).
 
 They sit apart from the record (:mod:`uavnav.maps.grid`) because every source checks the same
 values before it has a grid: the ``.npz`` and ``.npy`` readers check sizes from a file's header,
@@ -89,3 +90,28 @@ def check_size(shape: tuple[int, ...], what: str = "grid") -> None:
             f"cell), so this grid would need about {cells * BYTES_PER_CELL / 2**30:,.1f} GiB; "
             "downsample it"
         )
+
+
+def is_finite(value: float) -> bool:
+    """math.isfinite that calls an int too large for a float infinite instead of raising."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def as_fraction(value: float, name: str, where: str) -> float:
+    """``value`` as a number in [0, 1] (an intensity threshold), or a MapError naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MapError(f"{where}: {name} must be a number in [0, 1], got {value!r}")
+    if not (is_finite(value) and 0.0 <= value <= 1.0):
+        raise MapError(f"{where}: {name} must be in [0, 1], got {value}")
+    return float(value)
+
+
+def check_altitudes(altitudes: int, where: str) -> None:
+    """Refuse an altitude count (a grid's third size) that is not an integer ≥ 1."""
+    if isinstance(altitudes, bool) or int(altitudes) != altitudes:
+        raise MapError(f"{where}: altitudes must be an integer ≥ 1, got {altitudes!r}")
+    if altitudes < 1:
+        raise MapError(f"{where}: altitudes must be an integer ≥ 1, got {altitudes}")

@@ -1,4 +1,6 @@
-"""The map record: a boolean 3D occupancy grid with its metric frame, start and goal.
+"""The map records: a boolean 3D occupancy grid with its metric frame, start and goal
+(:class:`GridMap`), and the bare grid with its frame that a metric source reads before start and
+goal are placed (:class:`MetricGrid`).
 
 Axes are (row, col, altitude). A cell index ``(r, c, a)`` has its centre at metric coordinates
 ``origin + (index + 0.5) * cell_size`` with x along rows, y along columns and z along altitude
@@ -13,6 +15,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
@@ -178,3 +181,14 @@ class GridMap:
             "cell_size": list(self.cell_size),
             "origin": list(self.origin),
         }
+
+
+class MetricGrid(NamedTuple):
+    """An occupancy grid with the metric frame its source defines."""
+
+    occupancy: np.ndarray
+    """bool (R, C, A), True = obstacle."""
+    cell_size: tuple[float, float, float]
+    """Cell edges along rows, cols, altitude (metres)."""
+    origin: tuple[float, float, float]
+    """Metric position of the grid corner (metres)."""

@@ -31,7 +31,7 @@ import numpy as np
 from uavnav.errors import MapError, MapWarning
 from uavnav.maps.extras import require
 from uavnav.maps.files import describe_bytes, error_detail, read_bytes
-from uavnav.maps.images import MetricGrid
+from uavnav.maps.grid import MetricGrid
 from uavnav.maps.ply import read_ply, triangulate
 from uavnav.maps.voxelize import VoxelConfig, VoxelFrame, describe_extent, finish, frame_for
 

@@ -26,7 +26,7 @@ import numpy as np
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
 from uavnav.maps.files import describe_bytes, read_bytes
-from uavnav.maps.images import MetricGrid
+from uavnav.maps.grid import MetricGrid
 from uavnav.maps.voxelize import VoxelConfig, box_cells, describe_extent, finish, frame_for
 
 OCTOMAP_SUFFIXES = (".bt", ".ot")

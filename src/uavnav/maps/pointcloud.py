@@ -16,7 +16,7 @@ import numpy as np
 from uavnav.errors import MapError
 from uavnav.maps.extras import require
 from uavnav.maps.files import check_file, describe_bytes, error_detail, read_bytes
-from uavnav.maps.images import MetricGrid
+from uavnav.maps.grid import MetricGrid
 from uavnav.maps.ply import read_ply
 from uavnav.maps.voxelize import VoxelConfig, describe_extent, finish, frame_for, point_cells
 

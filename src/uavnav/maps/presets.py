@@ -26,7 +26,7 @@ from uavnav.errors import MapError
 from uavnav.maps.detours import detour
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import GridMap
-from uavnav.maps.images import HeightmapConfig, load_heightmap
+from uavnav.maps.image_grids import HeightmapConfig, load_heightmap
 
 #: Folder of the data files shipped with the presets.
 PRESET_DIR = Path(__file__).parent / "presets"

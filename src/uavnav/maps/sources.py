@@ -4,12 +4,12 @@ the files robots produce (point cloud, mesh, OctoMap).
 :func:`load_map` accepts
 
 - a preset name (``paper``, ``city``, ``random``);
-- a ``.npz`` map (the public format of :mod:`uavnav.maps.grid`);
+- a ``.npz`` map (the public format of :mod:`uavnav.maps.npz_format`);
 - a ``.npy`` voxel array, shape (R, C, A), bool or 0/1 integers (True/1 = obstacle);
-- an image: a height map (:mod:`uavnav.maps.images`, default options), or a slice stack when
+- an image: a height map (:mod:`uavnav.maps.image_grids`, default options), or a slice stack when
   it is a multi-page TIFF or a folder of images;
 - a ROS map_server ``.yaml`` (keys ``image, resolution, origin, negate, occupied_thresh,
-  free_thresh``, optional ``mode``);
+  free_thresh``, optional ``mode``; :mod:`uavnav.maps.ros_map`);
 - a point cloud ``.ply`` (without faces), ``.pcd``, ``.las``/``.laz``
   (:mod:`uavnav.maps.pointcloud`), a mesh ``.stl``, ``.obj``, ``.ply`` (with faces), ``.glb``
   (:mod:`uavnav.maps.mesh`) or an OctoMap ``.bt``/``.ot`` (:mod:`uavnav.maps.octomap`), gridded
@@ -84,23 +84,15 @@ from uavnav.maps.checks import as_cell, as_cell_size, as_origin, real_array
 from uavnav.maps.files import read_yaml_mapping
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import Cell, GridMap
-from uavnav.maps.images import (
-    IMAGE_SUFFIXES,
-    ROS_REQUIRED_KEYS,
-    HeightmapConfig,
-    RosMapConfig,
-    SliceConfig,
-    image_frames,
-    load_heightmap,
-    load_ros_map,
-    load_slices,
-)
+from uavnav.maps.image_decode import IMAGE_SUFFIXES, image_frames
+from uavnav.maps.image_grids import HeightmapConfig, SliceConfig, load_heightmap, load_slices
 from uavnav.maps.mesh import MESH_SUFFIXES, Mesh, read_mesh, voxelize_mesh
 from uavnav.maps.npy_format import load_npy
 from uavnav.maps.octomap import OCTOMAP_SUFFIXES, read_octomap, voxelize_leaves
 from uavnav.maps.ply import read_ply
 from uavnav.maps.pointcloud import POINT_SUFFIXES, read_points, voxelize_points
 from uavnav.maps.presets import PRESETS, preset
+from uavnav.maps.ros_map import ROS_REQUIRED_KEYS, RosMapConfig, load_ros_map
 from uavnav.maps.voxelize import VoxelConfig
 
 Point = tuple[float, float, float]
@@ -312,7 +304,7 @@ def metric_kind(path: Path) -> str | None:
 def load_metric(
     path: str | Path, kind: str | None = None, cfg: VoxelConfig | None = None
 ) -> tuple[Any, str]:
-    """A point cloud, mesh or OctoMap gridded: (:class:`~uavnav.maps.images.MetricGrid`, the
+    """A point cloud, mesh or OctoMap gridded: (:class:`~uavnav.maps.grid.MetricGrid`, the
     kind read). ``kind`` None: by suffix, a ``.ply`` with faces being a mesh."""
     path = Path(path)
     cfg = cfg or VoxelConfig()

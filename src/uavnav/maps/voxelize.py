@@ -29,7 +29,7 @@ from scipy import ndimage
 
 from uavnav.errors import MapError
 from uavnav.maps.checks import check_size
-from uavnav.maps.images import MetricGrid
+from uavnav.maps.grid import MetricGrid
 
 #: Cell edge (metres) of a point cloud or mesh when no cell size is given.
 DEFAULT_CELL_SIZE_M = 1.0
