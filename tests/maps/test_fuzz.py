@@ -38,7 +38,7 @@ from uavnav.config import read_yaml
 from uavnav.errors import ConfigError, MapError, MapWarning, TrajectoryError
 from uavnav.maps import GridMap, load_map
 from uavnav.maps.checks import MAX_CELLS
-from uavnav.maps.sources import SOURCES, _option_names
+from uavnav.maps.spec import SOURCES, option_names
 from uavnav.trajectory.waypoints_file import MAX_COORDINATE_M, read_waypoints
 
 from .clouds import (
@@ -515,7 +515,7 @@ def spec_mappings(draw: st.DrawFn) -> dict[Any, Any]:
         input_key, cls = SOURCES[source]
         if draw(st.integers(0, 9)) > 0:
             data[input_key] = draw(KEY_VALUES.get(input_key, VALUES))
-        options = ["name", "start", "goal", "cell_size", "origin", *_option_names(cls)]
+        options = ["name", "start", "goal", "cell_size", "origin", *option_names(cls)]
         keys = draw(st.lists(st.sampled_from(options), max_size=5, unique=True))
     else:
         keys = draw(st.lists(st.sampled_from(SPEC_KEYS), max_size=8, unique=True))
