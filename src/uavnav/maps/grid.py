@@ -184,7 +184,8 @@ class GridMap:
 
 
 class MetricGrid(NamedTuple):
-    """An occupancy grid with the metric frame its source defines."""
+    """An occupancy grid with the metric frame its source defines: what the metric readers (ROS
+    maps, point clouds, meshes, OctoMaps) return before a start and goal make it a map."""
 
     occupancy: np.ndarray
     """bool (R, C, A), True = obstacle."""

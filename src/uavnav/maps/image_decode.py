@@ -29,7 +29,7 @@ def _open(path: Path) -> Image.Image:
     check_file(path, f"image file {path}", "an image file")
     try:
         with warnings.catch_warnings():
-            # A huge image is refused below by check_size, with a clearer message.
+            # A huge image is refused by its reader's check_size, with a clearer message.
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             warnings.simplefilter("ignore", UserWarning)  # "Corrupt EXIF data": errors follow
             return Image.open(path)
