@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 from uavnav.cli import app
 from uavnav.compare import CompareConfig
-from uavnav.config import from_dict, load_config, to_dict
+from uavnav.config import load_config
+from uavnav.config.convert import from_dict, to_dict
 from uavnav.errors import ConfigError
 from uavnav.learn.config import ABLATIONS, COMPARED_VARIANTS, VARIANTS, LearnerConfig, train_config
 

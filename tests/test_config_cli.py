@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from uavnav.cli import app
 from uavnav.compare import CompareConfig
-from uavnav.config import from_dict
+from uavnav.config.convert import from_dict
 from uavnav.flight.mission import FlightConfig
 from uavnav.learn.config import TrainConfig, train_config
 from uavnav.learn.generalist import GeneralistConfig, generalist_config
@@ -58,7 +58,7 @@ def test_unknown_kind_is_refused() -> None:
 
 # -- read_yaml: every bad --config file is one ConfigError naming the file ------------------------
 def _config_error(tmp_path, data: bytes) -> str:
-    from uavnav.config import read_yaml
+    from uavnav.config.user_files import read_yaml
     from uavnav.errors import ConfigError
 
     path = tmp_path / "run.yaml"
@@ -99,7 +99,7 @@ def test_config_bad_yaml_is_one_line(tmp_path, data: bytes, expected: str) -> No
 
 
 def test_config_folder_and_missing_file(tmp_path) -> None:
-    from uavnav.config import read_yaml
+    from uavnav.config.user_files import read_yaml
     from uavnav.errors import ConfigError
 
     with pytest.raises(ConfigError, match="is a folder, not a file"):
@@ -109,7 +109,7 @@ def test_config_folder_and_missing_file(tmp_path) -> None:
 
 
 def test_config_merge_keys_may_be_overridden(tmp_path) -> None:
-    from uavnav.config import read_yaml, safe_load_unique
+    from uavnav.config.user_files import read_yaml, safe_load_unique
 
     path = tmp_path / "run.yaml"
     path.write_text("base: &b {lr: 0.1, gamma: 0.9}\nlearner:\n  <<: *b\n  lr: 0.2\n")

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from uavnav.config import coerce_fields, field_default, from_dict, to_dict
+from uavnav.config.convert import coerce_fields, from_dict, to_dict
+from uavnav.config.describe import field_default
 from uavnav.errors import ConfigError
 from uavnav.flight.mission import FlightConfig
 from uavnav.io import write_json

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from uavnav.config import to_dict
+from uavnav.config.convert import to_dict
 from uavnav.errors import MapError
 from uavnav.io import write_json
 from uavnav.learn.dqn import MapBank

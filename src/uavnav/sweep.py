@@ -39,7 +39,10 @@ from typing import Any
 
 import yaml
 
-from uavnav.config import field_default, from_dict, load_config, read_yaml, to_dict
+from uavnav.config import load_config
+from uavnav.config.convert import from_dict, to_dict
+from uavnav.config.describe import field_default
+from uavnav.config.user_files import read_yaml
 from uavnav.errors import ConfigError, RunFolderError, UavnavError
 from uavnav.io import write_text
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from uavnav.config import to_dict
+from uavnav.config.convert import to_dict
 from uavnav.io import write_json
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.experiment import (

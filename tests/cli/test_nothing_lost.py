@@ -146,7 +146,8 @@ def test_compare_resume_on_another_map_keeps_the_references(maps, tmp_path: Path
     assert "'compare'" in line
     (out / "manifest.json").unlink()
     from uavnav.compare import CompareConfig
-    from uavnav.config import load_config, merged_into, to_dict
+    from uavnav.config import load_config, merged_into
+    from uavnav.config.convert import to_dict
     from uavnav.runs import open_run_folder
 
     cfg = merged_into(

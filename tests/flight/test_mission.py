@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from uavnav.cli import app
-from uavnav.config import from_dict
+from uavnav.config.convert import from_dict
 from uavnav.errors import ConfigError, RunFolderError
 from uavnav.flight.flatness import FlightLimits, feasibility
 from uavnav.flight.mission import (
@@ -133,7 +133,7 @@ def test_monte_carlo_is_reproducible_and_counts_the_trials(paper):
 
 
 def _as_dict(config):
-    from uavnav.config import to_dict
+    from uavnav.config.convert import to_dict
 
     return to_dict(config)
 

@@ -56,7 +56,7 @@ def test_unknown_key_is_named() -> None:
 
 def test_the_dataclass_and_the_loader_agree_on_every_default() -> None:
     """Defaults stored once: GeneralistConfig() is what `train-generalist` trains by default."""
-    from uavnav.config import from_dict
+    from uavnav.config.convert import from_dict
 
     assert GeneralistConfig() == generalist_config()
     assert GeneralistConfig().train_maps == 256 and GeneralistConfig().train.episodes == 1500

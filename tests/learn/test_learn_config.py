@@ -79,7 +79,7 @@ def test_presets_differ_only_in_their_switches() -> None:
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_a_train_config_holds_the_switches_its_name_says(variant: str) -> None:
     """No second truth: TrainConfig(variant=v) trains v's switches, however it is built."""
-    from uavnav.config import from_dict
+    from uavnav.config.convert import from_dict
 
     built = TrainConfig(variant=variant)
     assert built.learner == train_config(variant).learner

@@ -34,7 +34,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from PIL import Image
 
-from uavnav.config import read_yaml
+from uavnav.config.user_files import read_yaml
 from uavnav.errors import ConfigError, MapError, MapWarning, TrajectoryError
 from uavnav.maps import GridMap, load_map
 from uavnav.maps.grid import MAX_CELLS

@@ -6,7 +6,7 @@ import typer
 
 from uavnav.cli.options import workers_option
 from uavnav.compare import CompareConfig
-from uavnav.config import field_default
+from uavnav.config.describe import field_default
 from uavnav.maps import load_map
 
 

@@ -20,7 +20,7 @@ def config(
     """Print a config as commented YAML (defaults marked "assumed" are our choices); edit it and
     pass it back with --config FILE, or change single fields with --set key=value."""
     from uavnav.compare import CompareConfig
-    from uavnav.config import commented_yaml
+    from uavnav.config.describe import commented_yaml
     from uavnav.errors import ConfigError
     from uavnav.flight.mission import FlightConfig
     from uavnav.learn.config import train_config

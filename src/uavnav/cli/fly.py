@@ -34,7 +34,7 @@ def fly(
 ) -> None:
     """Prune, smooth (minimum snap), check and fly a path; write DIR/flight.json, figures and
     exports."""
-    from uavnav.config import to_dict
+    from uavnav.config.convert import to_dict
     from uavnav.flight.mission import FlightConfig, monte_carlo
     from uavnav.flight.mission import fly as fly_one
     from uavnav.flight_folder import paths_from_eval, write_flight_folder

@@ -6,7 +6,7 @@ import json
 
 import typer
 
-from uavnav.config import field_default
+from uavnav.config.describe import field_default
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps import load_map
 

@@ -271,7 +271,7 @@ def _record(
 
 def _changed(disturbance: DisturbanceConfig) -> dict[str, Any]:
     """The disturbance's fields that differ from the defaults (seed aside)."""
-    from uavnav.config import to_dict
+    from uavnav.config.convert import to_dict
 
     default = to_dict(DisturbanceConfig())
     return {k: v for k, v in to_dict(disturbance).items() if k != "seed" and v != default[k]}

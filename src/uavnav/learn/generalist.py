@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavnav.config import from_dict, load_config, merge, to_dict
+from uavnav.config import load_config, merge
+from uavnav.config.convert import from_dict, to_dict
 from uavnav.errors import ConfigError
 from uavnav.learn.config import DEFAULT_VARIANT, TrainConfig, preset
 from uavnav.learn.train import make_train, map_bank

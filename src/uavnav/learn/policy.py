@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from uavnav import __version__
-from uavnav.config import from_dict, read_yaml
+from uavnav.config.convert import from_dict
+from uavnav.config.user_files import read_yaml
 from uavnav.errors import ConfigError, MapError, RunFolderError
 from uavnav.learn.checkpoint import load_state
 from uavnav.learn.config import TrainConfig

@@ -9,7 +9,8 @@ from __future__ import annotations
 import glob
 from pathlib import Path
 
-from uavnav.config import merged_into, parse_overrides, read_yaml
+from uavnav.config import merged_into, parse_overrides
+from uavnav.config.user_files import read_yaml
 from uavnav.errors import ConfigError, MapError, UavnavError
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import GridMap

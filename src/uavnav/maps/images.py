@@ -38,7 +38,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from uavnav.config import read_text, safe_load_unique
+from uavnav.config.user_files import read_text, safe_load_unique
 from uavnav.errors import MapError
 from uavnav.maps.grid import check_size, describe_bytes
 

@@ -79,7 +79,8 @@ from typing import Any
 
 import numpy as np
 
-from uavnav.config import from_dict, read_text, safe_load_unique
+from uavnav.config.convert import from_dict
+from uavnav.config.user_files import read_text, safe_load_unique
 from uavnav.errors import MapError, UavnavError
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.grid import (

@@ -12,7 +12,7 @@ import gymnasium as gym
 import jax
 import numpy as np
 
-from uavnav.config import from_dict
+from uavnav.config.convert import from_dict
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
 from uavnav.mdp.observations import ObservationConfig, observe

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from uavnav.config import read_text
+from uavnav.config.user_files import read_text
 from uavnav.errors import TrajectoryError
 
 #: Largest |x|, |y| or |z| accepted (metres): 1000 km, a local frame around the export origin.
