@@ -41,7 +41,7 @@ from uavnav.flight.quadrotor import HUMMINGBIRD, QuadState, hover_state
 from uavnav.flight.references import Circle
 from uavnav.flight.simulate import flight_metrics, reference_state, simulate
 from uavnav.trajectory.flat import Reference
-from uavnav.trajectory.min_derivative import MinSnapTrajectory
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 
 DT = 0.01
 MEAN_SPEED = 1.0

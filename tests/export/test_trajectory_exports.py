@@ -19,7 +19,8 @@ from uavnav.export.crazyswarm import (
 from uavnav.export.csv import COLUMNS, write_trajectory_csv
 from uavnav.export.qgc import plan_dict, to_geodetic, write_qgc_plan, write_qgc_wpl
 from uavnav.maps.geo_origin import GeoOrigin
-from uavnav.trajectory.min_derivative import MinSnapTrajectory, minimum_derivative
+from uavnav.trajectory.min_derivative import minimum_derivative
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 
 WAYPOINTS = np.array([[0, 0, 1], [4, 0, 1.5], [4, 3, 2], [0, 5, 1.2]], dtype=float)
 

@@ -9,13 +9,9 @@ import pytest
 
 from uavnav.errors import TrajectoryError
 from uavnav.trajectory.flat import Reference
-from uavnav.trajectory.min_derivative import (
-    MinSnapTrajectory,
-    merge_close_waypoints,
-    minimum_derivative,
-    minimum_snap,
-    pieces_from_knots,
-)
+from uavnav.trajectory.inputs import merge_close_waypoints
+from uavnav.trajectory.min_derivative import minimum_derivative, minimum_snap, pieces_from_knots
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 
 #: Rest-to-rest single pieces q(s) = p0 + (p1 − p0)·h(s), s = τ/T, for each order r.
 REST_TO_REST = {

@@ -9,7 +9,7 @@ import pytest
 
 from uavnav.errors import TrajectoryError
 from uavnav.maps.grid import GridMap
-from uavnav.trajectory.min_derivative import MinSnapTrajectory
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 from uavnav.trajectory.safety import (
     ClearanceMap,
     ensure_clear,

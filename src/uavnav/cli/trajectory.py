@@ -14,7 +14,7 @@ from uavnav.export.crazyswarm import MAX_DEGREE, MAX_PIECES, write_crazyswarm_cs
 from uavnav.export.csv import write_trajectory_csv
 from uavnav.export.qgc import write_qgc_plan, write_qgc_wpl
 from uavnav.flight.mission import FlightConfig
-from uavnav.trajectory.min_derivative import MinSnapTrajectory
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 from uavnav.trajectory.timing import optimize_durations, trapezoidal_durations
 from uavnav.trajectory.waypoints_file import read_waypoints
 

@@ -29,7 +29,7 @@ from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
 from uavnav.plan.line_of_sight import line_of_sight_m
 from uavnav.plan.waypoints import as_cells, path_length, prune_waypoints
-from uavnav.trajectory.min_derivative import MinSnapTrajectory
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 from uavnav.trajectory.safety import (
     StretchResult,
     ensure_clear,

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uavnav.errors import TrajectoryError
+from uavnav.trajectory.inputs import check_positive_durations
 
 
 def falling_factorials(degree: int, k: int) -> np.ndarray:
@@ -60,11 +61,7 @@ class PiecewisePolynomial:
                 f"durations has {durations.shape[0]} entries but coefficients has "
                 f"{coeffs.shape[0]} segments; need one duration per segment (at least one)"
             )
-        bad = np.flatnonzero(~np.isfinite(durations) | (durations <= 0))
-        if bad.size:
-            raise TrajectoryError(
-                f"durations[{bad[0]}] = {durations[bad[0]]} must be positive and finite (seconds)"
-            )
+        check_positive_durations(durations)
         if not np.all(np.isfinite(coeffs)):
             seg = int(np.argwhere(~np.isfinite(coeffs))[0, 0])
             raise TrajectoryError(f"coefficients of segment {seg} are not finite")

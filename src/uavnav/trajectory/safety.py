@@ -20,7 +20,7 @@ import numpy as np
 
 from uavnav.errors import TrajectoryError
 from uavnav.maps.grid import GridMap
-from uavnav.trajectory.min_derivative import _as_waypoints
+from uavnav.trajectory.inputs import as_waypoints
 from uavnav.trajectory.polynomial import PiecewisePolynomial
 
 
@@ -183,7 +183,7 @@ def ensure_clear(
         raise TrajectoryError(
             f"max_insertions must be a non-negative integer, got {max_insertions}"
         )
-    w = _as_waypoints(waypoints)
+    w = as_waypoints(waypoints)
     if w.shape[1] != 3:
         raise TrajectoryError(f"waypoints must be (N, 3) metres, got shape {w.shape}")
     field = ClearanceMap(grid, clearance_m, boundary_is_obstacle)

@@ -19,14 +19,8 @@ from typing import NamedTuple
 import numpy as np
 
 from uavnav.errors import TrajectoryError
-from uavnav.trajectory.min_derivative import (
-    MERGE_TOL,
-    _as_durations,
-    _as_order,
-    _as_waypoints,
-    hermite_basis,
-    minimum_derivative,
-)
+from uavnav.trajectory.inputs import MERGE_TOL, as_durations, as_order, as_waypoints
+from uavnav.trajectory.min_derivative import hermite_basis, minimum_derivative
 from uavnav.trajectory.polynomial import PiecewisePolynomial
 
 
@@ -50,7 +44,7 @@ def trapezoidal_duration(length: np.ndarray, v_max: float, a_max: float) -> np.n
 
 def trapezoidal_durations(waypoints: np.ndarray, v_max: float, a_max: float) -> np.ndarray:
     """(N−1,) seconds: each segment flown rest-to-rest with a trapezoidal speed profile."""
-    w = _as_waypoints(waypoints)
+    w = as_waypoints(waypoints)
     v_max = _positive(v_max, "v_max", "m/s")
     a_max = _positive(a_max, "a_max", "m/s²")
     lengths = np.linalg.norm(np.diff(w, axis=0), axis=1)
@@ -107,9 +101,9 @@ def optimize_durations(
     constant), and accepted only when they decrease the objective (Armijo backtracking), so the
     objective never increases. ``time_weight`` is in cost units per second (m²/s⁸ for snap).
     """
-    r = _as_order(order)
-    w = _as_waypoints(waypoints)
-    t = _as_durations(durations, w.shape[0] - 1)
+    r = as_order(order)
+    w = as_waypoints(waypoints)
+    t = as_durations(durations, w.shape[0] - 1)
     weight = float(time_weight)
     if not (math.isfinite(weight) and weight >= 0):
         raise TrajectoryError(f"time_weight must be non-negative and finite, got {time_weight}")
