@@ -35,9 +35,10 @@ import time
 
 import numpy as np
 
+from uavnav.flight.airframe import HUMMINGBIRD
 from uavnav.flight.controller import ControllerGains
 from uavnav.flight.disturbance import DisturbanceConfig, draw_sequence
-from uavnav.flight.quadrotor import HUMMINGBIRD, QuadState, hover_state
+from uavnav.flight.quadrotor import QuadState, hover_state
 from uavnav.flight.references import Circle
 from uavnav.flight.simulate import flight_metrics, reference_state, simulate
 from uavnav.trajectory.flat import Reference

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import HUMMINGBIRD, OS4
 from uavnav.flight.controller import ControllerGains, SE3Controller, mix
-from uavnav.flight.quadrotor import HUMMINGBIRD, OS4, allocation_matrix, hover_state
+from uavnav.flight.quadrotor import allocation_matrix, hover_state
 from uavnav.flight.references import Hover
 
 

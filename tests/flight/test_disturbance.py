@@ -13,10 +13,11 @@ import pytest
 
 from uavnav.config import load_config
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import HUMMINGBIRD
 from uavnav.flight.controller import ControllerGains, se3_command
 from uavnav.flight.disturbance import DisturbanceConfig, draw_sequence, ou_gust
 from uavnav.flight.mission import FlightConfig
-from uavnav.flight.quadrotor import HUMMINGBIRD, QuadState, step
+from uavnav.flight.quadrotor import QuadState, step
 from uavnav.flight.references import Hover, SmoothStep
 from uavnav.flight.simulate import reference_state, simulate, simulate_trials
 from uavnav.trajectory.flat import FlatOutput

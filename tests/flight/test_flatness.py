@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import OS4
 from uavnav.flight.flatness import FlightLimits, feasibility, flat_to_state
-from uavnav.flight.quadrotor import OS4
 from uavnav.flight.references import Circle, Hover
 from uavnav.trajectory.flat import FlatOutput
 

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 from uavnav.cli import app
 from uavnav.config.convert import from_dict
 from uavnav.errors import ConfigError, RunFolderError
+from uavnav.flight.airframe import OS4
 from uavnav.flight.flatness import FlightLimits, feasibility
 from uavnav.flight.mission import (
     FlightConfig,
@@ -21,7 +22,6 @@ from uavnav.flight.mission import (
     monte_carlo,
     safety_numbers,
 )
-from uavnav.flight.quadrotor import OS4
 from uavnav.flight.references import Hover
 from uavnav.flight.simulate import simulate
 from uavnav.flight_folder import paths_from_eval

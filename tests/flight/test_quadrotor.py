@@ -9,13 +9,10 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import HUMMINGBIRD, OS4, Airframe, airframe_by_name
 from uavnav.flight.quadrotor import (
-    HUMMINGBIRD,
-    OS4,
-    Airframe,
     Quadrotor,
     QuadState,
-    airframe_by_name,
     allocation_matrix,
     hover_state,
     quaternion_from_matrix,

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError, TrajectoryError
+from uavnav.flight.airframe import HUMMINGBIRD, OS4
 from uavnav.flight.controller import ControllerGains, SE3Controller
-from uavnav.flight.quadrotor import HUMMINGBIRD, OS4, Quadrotor, QuadState, hover_state
+from uavnav.flight.quadrotor import Quadrotor, QuadState, hover_state
 from uavnav.flight.references import Circle, Hover, SmoothStep
 from uavnav.flight.simulate import (
     FlightResult,

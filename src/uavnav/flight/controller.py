@@ -46,14 +46,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import OS4, Airframe
 from uavnav.flight.flatness import flat_to_state, rotation_from_thrust_and_yaw
-from uavnav.flight.quadrotor import (
-    OS4,
-    Airframe,
-    QuadState,
-    gyroscopic_torque,
-    rotation_matrix,
-)
+from uavnav.flight.quadrotor import QuadState, gyroscopic_torque, rotation_matrix
 from uavnav.trajectory.flat import FlatOutput
 
 Vec3 = tuple[float, float, float]

@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError
-from uavnav.flight.quadrotor import Airframe
+from uavnav.flight.airframe import Airframe
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError, TrajectoryError
-from uavnav.flight.quadrotor import Airframe, allocation_matrix
+from uavnav.flight.airframe import Airframe
+from uavnav.flight.quadrotor import allocation_matrix
 from uavnav.trajectory.flat import FlatOutput, Reference
 
 

@@ -19,10 +19,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import AIRFRAMES, airframe_by_name
 from uavnav.flight.controller import ControllerGains
 from uavnav.flight.disturbance import DisturbanceConfig, flown_airframe
 from uavnav.flight.flatness import FeasibilityReport, FlightLimits, feasibility
-from uavnav.flight.quadrotor import AIRFRAMES, airframe_by_name
 from uavnav.flight.simulate import FlightResult, flight_metrics, simulate, simulate_trials
 from uavnav.maps.geo_origin import GeoOrigin
 from uavnav.maps.grid import GridMap

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError, TrajectoryError
+from uavnav.flight.airframe import OS4, Airframe
 from uavnav.flight.controller import (
     ControllerGains,
     ObserverState,
@@ -41,7 +42,7 @@ from uavnav.flight.disturbance import (
     flown_airframe,
 )
 from uavnav.flight.flatness import flat_to_state
-from uavnav.flight.quadrotor import OS4, Airframe, QuadState, quaternion_from_matrix, step
+from uavnav.flight.quadrotor import QuadState, quaternion_from_matrix, step
 from uavnav.trajectory.flat import FlatOutput, Reference
 
 #: Longest flight accepted, in control steps (10 hours at 100 Hz).
