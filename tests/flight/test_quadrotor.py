@@ -130,9 +130,20 @@ def test_airframe_presets_and_validation():
     assert np.linalg.matrix_rank(a) == 4
 
 
-def test_model_matches_rotorpy_multirotor_in_plus_configuration():
+@pytest.mark.parametrize(
+    ("aero", "seed", "vdot_atol", "wdot_atol"),
+    [
+        pytest.param(False, 0, 1e-6, 1e-4, id="drag-free"),
+        pytest.param(True, 1, 1e-5, 1e-3, id="aero-in-wind"),
+    ],
+)
+def test_model_matches_rotorpy_multirotor_in_plus_configuration(
+    aero: bool, seed: int, vdot_atol: float, wdot_atol: float
+):
     """Equivalence with an independent implementation: RotorPy's Multirotor derivatives, given
-    rotors placed and spun as in our '+' convention (no drag, no rotor inertia)."""
+    rotors placed and spun as in our '+' convention (no rotor inertia). Drag-free, and with
+    RotorPy's aerodynamic wrench (aero=True: frame drag, rotor drag, induced inflow,
+    translational lift) with its Hummingbird coefficients in wind."""
     pytest.importorskip("rotorpy")
     from rotorpy.vehicles.hummingbird_params import quad_params
     from rotorpy.vehicles.multirotor import Multirotor
@@ -147,62 +158,15 @@ def test_model_matches_rotorpy_multirotor_in_plus_configuration():
         "r4": np.array([0, arm, 0]),
     }
     params["rotor_directions"] = np.array([-1, 1, -1, 1])
-    vehicle = Multirotor(params, aero=False)
-    rng = np.random.default_rng(0)
+    vehicle = Multirotor(params, aero=aero)
+    rng = np.random.default_rng(seed)
     h = 1e-7
     ours = Quadrotor(frame)
     for _ in range(3):
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
         omega = rng.uniform(300, 700, size=4)
-        state = QuadState(rng.normal(size=3), rng.normal(size=3), q, rng.normal(size=3), omega)
-        theirs = vehicle.statedot(
-            {
-                "x": state.position,
-                "v": state.velocity,
-                "q": q,
-                "w": state.body_rates,
-                "wind": np.zeros(3),
-                "rotor_speeds": omega,
-            },
-            {"cmd_motor_speeds": omega},
-            h,
-        )
-        new = ours.step(state, omega, h)
-        np.testing.assert_allclose(
-            (new.velocity - state.velocity) / h, theirs["vdot"], rtol=1e-5, atol=1e-6
-        )
-        np.testing.assert_allclose(
-            (new.body_rates - state.body_rates) / h, theirs["wdot"], rtol=1e-5, atol=1e-4
-        )
-
-
-def test_drag_matches_rotorpy_multirotor_aero_in_wind():
-    """RotorPy's aerodynamic wrench (aero=True: frame drag, rotor drag, induced inflow,
-    translational lift) with its Hummingbird coefficients, rotors in our '+' layout, in wind."""
-    pytest.importorskip("rotorpy")
-    from rotorpy.vehicles.hummingbird_params import quad_params
-    from rotorpy.vehicles.multirotor import Multirotor
-
-    frame = HUMMINGBIRD
-    arm = frame.arm_length
-    params = copy.deepcopy(quad_params)
-    params["rotor_pos"] = {
-        "r1": np.array([arm, 0, 0]),
-        "r2": np.array([0, -arm, 0]),
-        "r3": np.array([-arm, 0, 0]),
-        "r4": np.array([0, arm, 0]),
-    }
-    params["rotor_directions"] = np.array([-1, 1, -1, 1])
-    vehicle = Multirotor(params, aero=True)
-    rng = np.random.default_rng(1)
-    h = 1e-7
-    ours = Quadrotor(frame)
-    for _ in range(3):
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        omega = rng.uniform(300, 700, size=4)
-        wind = rng.normal(scale=3.0, size=3)
+        wind = rng.normal(scale=3.0, size=3) if aero else np.zeros(3)
         state = QuadState(rng.normal(size=3), rng.normal(size=3), q, rng.normal(size=3), omega)
         theirs = vehicle.statedot(
             {
@@ -216,16 +180,16 @@ def test_drag_matches_rotorpy_multirotor_aero_in_wind():
             {"cmd_motor_speeds": omega},
             h,
         )
-        new = ours.step(state, omega, h, wind=wind)
-        drag_free = ours.step(state, omega, h)
+        new = ours.step(state, omega, h, wind=wind if aero else None)
         np.testing.assert_allclose(
-            (new.velocity - state.velocity) / h, theirs["vdot"], rtol=1e-5, atol=1e-5
+            (new.velocity - state.velocity) / h, theirs["vdot"], rtol=1e-5, atol=vdot_atol
         )
         np.testing.assert_allclose(
-            (new.body_rates - state.body_rates) / h, theirs["wdot"], rtol=1e-5, atol=1e-3
+            (new.body_rates - state.body_rates) / h, theirs["wdot"], rtol=1e-5, atol=wdot_atol
         )
-        # and the drag is not negligible here: it moves the acceleration by more than 0.1 m/s²
-        assert np.linalg.norm((new.velocity - drag_free.velocity) / h) > 0.1
+        if aero:  # and the drag is not negligible here: it moves the acceleration > 0.1 m/s²
+            drag_free = ours.step(state, omega, h)
+            assert np.linalg.norm((new.velocity - drag_free.velocity) / h) > 0.1
 
 
 def test_drag_coefficients_are_rotorpys_and_validated():
