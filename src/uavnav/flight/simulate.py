@@ -112,7 +112,7 @@ class _Carry(NamedTuple):
     """The controller's disturbance observer."""
 
 
-@partial(jax.jit, static_argnames=("substeps", "aero"))
+@partial(jax.jit, static_argnames=("substeps", "aero", "batched"))
 def _fly(
     initial: _Carry,
     flats: FlatOutput,
@@ -123,7 +123,10 @@ def _fly(
     disturbances: DisturbanceSequence,
     substeps: int,
     aero: bool,
+    batched: bool,
 ) -> tuple[_Carry, tuple[QuadState, jnp.ndarray]]:
+    """One chunk of control periods; ``batched``: one flight per leading row of ``initial``
+    and ``disturbances`` (the trials of :func:`simulate_trials`), all on the same reference."""
     h = dt / substeps
 
     def control_period(carry: _Carry, inputs: tuple) -> tuple[_Carry, tuple]:
@@ -145,26 +148,11 @@ def _fly(
         )
         return _Carry(state, integral, observer), (state, command)
 
-    last, (states, commands) = jax.lax.scan(control_period, initial, (flats, disturbances))
-    return last, (states, commands)
-
-
-@partial(jax.jit, static_argnames=("substeps", "aero"))
-def _fly_batch(
-    initial: _Carry,
-    flats: FlatOutput,
-    model: Airframe,
-    vehicle: Airframe,
-    gains: ControllerGains,
-    dt: jnp.ndarray,
-    disturbances: DisturbanceSequence,
-    substeps: int,
-    aero: bool,
-) -> tuple[_Carry, tuple[QuadState, jnp.ndarray]]:
     def one(carry: _Carry, seen: DisturbanceSequence) -> tuple:
-        return _fly(carry, flats, model, vehicle, gains, dt, seen, substeps, aero)
+        last, (states, commands) = jax.lax.scan(control_period, carry, (flats, seen))
+        return last, (states, commands)
 
-    return jax.vmap(one)(initial, disturbances)
+    return jax.vmap(one)(initial, disturbances) if batched else one(initial, disturbances)
 
 
 #: Control steps per compiled scan; a flight runs ceil(N / CHUNK) of them.
@@ -193,15 +181,18 @@ def _steps(reference: Reference, dt: float, substeps: int, hold: float) -> int:
 def _run(
     reference: Reference,
     airframe: Airframe,
-    gains: ControllerGains,
+    gains: ControllerGains | None,
     dt: float,
     substeps: int,
     initial_state: QuadState | None,
     hold: float,
-    disturbance: DisturbanceConfig,
+    disturbance: DisturbanceConfig | None,
     seeds: list[int] | None,
 ) -> list[FlightResult]:
-    """Fly one flight (``seeds`` None: the config's own seed, unbatched) or one per seed."""
+    """Fly one flight (``seeds`` None: the config's own seed, unbatched) or one per seed; no
+    ``gains`` or ``disturbance``: the defaults (no disturbance)."""
+    gains = gains or ControllerGains()
+    disturbance = disturbance or DisturbanceConfig()
     n = _steps(reference, dt, substeps, hold)
     vehicle = flown_airframe(airframe, disturbance)
     times = np.arange(n + 1) * dt
@@ -225,13 +216,12 @@ def _run(
         axis = 0 if seeds is None else 1
         chunks_states = [QuadState(*(jnp.expand_dims(x, axis) for x in carry.vehicle))]
         chunks_commands = []
-        fly = _fly if seeds is None else _fly_batch
         for start in range(0, n + pad, CHUNK):
             window = slice(start, start + CHUNK)
             seen = DisturbanceSequence(
                 *(jnp.asarray(x[0, window] if seeds is None else x[:, window]) for x in stacked)
             )
-            carry, (states, commands) = fly(
+            carry, (states, commands) = _fly(
                 carry,
                 FlatOutput(*(jnp.asarray(x[window]) for x in controls)),
                 airframe,
@@ -241,6 +231,7 @@ def _run(
                 seen,
                 int(substeps),
                 aero,
+                seeds is not None,
             )
             chunks_states.append(states)
             chunks_commands.append(commands)
@@ -284,17 +275,7 @@ def simulate(
     its duration plus ``hold`` seconds, the controller running every ``dt`` seconds, with the
     controller's model ``airframe`` and the ``disturbance`` (default: none, the vehicle is the
     model)."""
-    return _run(
-        reference,
-        airframe,
-        gains or ControllerGains(),
-        dt,
-        substeps,
-        initial_state,
-        hold,
-        disturbance or DisturbanceConfig(),
-        None,
-    )[0]
+    return _run(reference, airframe, gains, dt, substeps, initial_state, hold, disturbance, None)[0]
 
 
 def simulate_trials(
@@ -316,12 +297,12 @@ def simulate_trials(
     return _run(
         reference,
         airframe,
-        gains or ControllerGains(),
+        gains,
         dt,
         substeps,
         initial_state,
         hold,
-        disturbance or DisturbanceConfig(),
+        disturbance,
         [int(s) for s in seeds],
     )
 
