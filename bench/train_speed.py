@@ -59,8 +59,10 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
+from uavnav.learn.bank import map_bank  # noqa: E402
 from uavnav.learn.config import train_config  # noqa: E402
-from uavnav.learn.train import make_train, map_bank, seed_keys  # noqa: E402
+from uavnav.learn.initial_state import seed_keys  # noqa: E402
+from uavnav.learn.train import make_train  # noqa: E402
 from uavnav.maps import load_map  # noqa: E402
 
 #: The shared workload (also uavnav's defaults; stated here so the two sides visibly agree).

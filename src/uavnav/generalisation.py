@@ -18,7 +18,7 @@ import numpy as np
 from uavnav.config.convert import to_dict
 from uavnav.errors import MapError
 from uavnav.io import write_json
-from uavnav.learn.dqn import MapBank
+from uavnav.learn.bank import MapBank, map_bank
 from uavnav.learn.generalist import GeneralistConfig
 from uavnav.learn.policy import Policy, load_policy, read_manifest, read_run_config
 from uavnav.learn.rollout import (
@@ -28,7 +28,6 @@ from uavnav.learn.rollout import (
     greedy_rollouts,
     rule_rollouts,
 )
-from uavnav.learn.train import map_bank
 from uavnav.maps.generate import RandomMapConfig
 from uavnav.maps.grid import GridMap
 from uavnav.maps.held_out import (

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from uavnav.config.convert import to_dict
 from uavnav.io import write_json
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.experiment import (
     greedy_seeds,
@@ -25,7 +26,7 @@ from uavnav.learn.experiment import (
 )
 from uavnav.learn.memory import check_training_memory, network_input_size
 from uavnav.learn.state import TrainState
-from uavnav.learn.train import make_train, map_bank
+from uavnav.learn.train import make_train
 from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
 from uavnav.runs import open_run_folder

@@ -3,9 +3,8 @@ from __future__ import annotations
 import pytest
 
 from uavnav.errors import ConfigError
-from uavnav.learn.config import VARIANTS
+from uavnav.learn.config import VARIANTS, TrainConfig
 from uavnav.learn.generalist import GeneralistConfig, generalist_config
-from uavnav.learn.train import TrainConfig
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE
 
 

@@ -10,12 +10,12 @@ import pytest
 
 from uavnav.errors import ConfigError, MapError, RunFolderError
 from uavnav.generalisation import evaluate_checkpoint, write_evaluation
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import train_config
 from uavnav.learn.evaluate import greedy_rollout
 from uavnav.learn.networks import Dense
 from uavnav.learn.policy import load_policy
 from uavnav.learn.rollout import greedy_rollouts
-from uavnav.learn.train import map_bank
 from uavnav.maps.generate import RandomMapConfig
 from uavnav.maps.grid import GridMap
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE, held_out_maps, parse_map_spec

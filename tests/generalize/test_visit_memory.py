@@ -11,11 +11,11 @@ import pytest
 
 from uavnav.errors import ConfigError
 from uavnav.generalisation import evaluate_checkpoint
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import train_config
 from uavnav.learn.networks import Dense, apply_mlp
 from uavnav.learn.policy import load_policy
 from uavnav.learn.rollout import greedy_rollouts, rule_rollouts
-from uavnav.learn.train import map_bank
 from uavnav.maps.generate import RandomMapConfig
 from uavnav.maps.grid import MOVES, GridMap
 from uavnav.maps.held_out import held_out_maps

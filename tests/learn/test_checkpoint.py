@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from uavnav.errors import RunFolderError
+from uavnav.learn.bank import map_bank
 from uavnav.learn.checkpoint import load_state, save_state
 from uavnav.learn.config import train_config
-from uavnav.learn.train import make_train, map_bank, seed_keys
+from uavnav.learn.initial_state import seed_keys
+from uavnav.learn.train import make_train
 
 from .tiny import TINY_OVERRIDES, empty_grid
 

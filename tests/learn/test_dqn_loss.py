@@ -9,9 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from uavnav.learn.bank import MapBank
 from uavnav.learn.config import LearnerConfig
 from uavnav.learn.dqn import (
-    MapBank,
     epsilon_at,
     loss_fn,
     return_bounds,

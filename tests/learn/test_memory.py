@@ -10,7 +10,9 @@ import pytest
 
 from uavnav.errors import ConfigError
 from uavnav.learn import memory
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import train_config
+from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.memory import (
     FALLBACK_MEMORY_BYTES,
     MEMORY_FRACTION,
@@ -18,7 +20,7 @@ from uavnav.learn.memory import (
     memory_limit_bytes,
     training_memory_bytes,
 )
-from uavnav.learn.train import make_train, map_bank, seed_keys
+from uavnav.learn.train import make_train
 
 from .tiny import TINY_OVERRIDES, empty_grid
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import LearnerConfig, train_config
 from uavnav.learn.planner import (
     PlannerParams,
@@ -20,7 +21,6 @@ from uavnav.learn.planner import (
     value_iteration,
 )
 from uavnav.learn.rollout import greedy_rollouts
-from uavnav.learn.train import map_bank
 from uavnav.maps.detours import detour, detour_family
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.presets import preset

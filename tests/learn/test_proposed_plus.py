@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.learn.bank import free_starts, map_bank
 from uavnav.learn.config import (
     ABLATIONS,
     OFF_SWITCHES,
@@ -18,7 +19,8 @@ from uavnav.learn.config import (
     LearnerConfig,
     train_config,
 )
-from uavnav.learn.train import free_starts, make_train, map_bank, seed_keys
+from uavnav.learn.initial_state import seed_keys
+from uavnav.learn.train import make_train
 from uavnav.maps.presets import preset
 from uavnav.plan.astar import astar
 from uavnav.train_run import train_run

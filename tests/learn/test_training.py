@@ -7,11 +7,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import TrainConfig, train_config
 from uavnav.learn.dqn import epsilon_at
 from uavnav.learn.evaluate import greedy_rollout
+from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.state import TrainState
-from uavnav.learn.train import Trainer, make_train, map_bank, seed_keys
+from uavnav.learn.train import make_train
+from uavnav.learn.trainer import Trainer
 from uavnav.plan.astar import astar
 
 from .tiny import MAX_STEPS, TINY_OVERRIDES, assert_unshaped_returns, empty_grid

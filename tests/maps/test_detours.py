@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from uavnav.errors import MapError
+from uavnav.learn.bank import map_bank
 from uavnav.learn.rollout import rule_rollouts
-from uavnav.learn.train import map_bank
 from uavnav.maps.detours import KINDS, detour, detour_family, detour_map, rule_arrives
 from uavnav.maps.presets import paper, preset
 from uavnav.mdp.core import MDPConfig

@@ -6,7 +6,8 @@
   Q(s′, ·) instead;
 - bounded targets (a switch): the target clipped to the range of returns the MDP can pay;
 - loss: mean of w_i·δ_i² (w = importance weights, ones without PER) + λ·Σ‖W‖²;
-- acting: ε-greedy around the greedy action (argmax or tie-break of the online network).
+- acting: ε-greedy around the greedy action (argmax or tie-break of the online network);
+- optimiser: Adam, optionally after global-norm clipping, its step optionally decaying.
 """
 
 from __future__ import annotations
@@ -16,23 +17,14 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import optax
 
+from uavnav.learn.bank import MapBank
 from uavnav.learn.config import LearnerConfig
 from uavnav.learn.fixed_order import pairwise_sum
 from uavnav.learn.networks import QParams, apply_mlp, weight_l2
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance
 from uavnav.mdp.core import MOVES_JAX, MDPConfig
-
-
-class MapBank(NamedTuple):
-    """The maps an agent trains on (one for the paper's setting), stacked on a leading axis."""
-
-    occupancy: jax.Array
-    """bool (M, R, C, A)."""
-    start: jax.Array
-    """int32 (M, 3)."""
-    goal: jax.Array
-    """int32 (M, 3)."""
 
 
 def neighbours(
@@ -188,3 +180,13 @@ def step_size_scale(episode: jax.Array, episodes: int, cfg: LearnerConfig) -> ja
     ``cfg.final_lr_fraction`` at the last (Adam's step is linear in its step size)."""
     done_share = jnp.minimum(episode.astype(jnp.float32) / episodes, 1.0)
     return 1.0 - (1.0 - cfg.final_lr_fraction) * done_share
+
+
+def make_optimizer(cfg: LearnerConfig) -> optax.GradientTransformation:
+    """Adam, optionally after global-norm clipping. L2 is in the loss, not the optimiser."""
+    adam = optax.adam(cfg.learning_rate)
+    return (
+        optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), adam)
+        if cfg.max_grad_norm
+        else adam
+    )

@@ -13,14 +13,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from uavnav.learn.bank import MapBank, env_params, map_bank
 from uavnav.learn.config import TrainConfig
-from uavnav.learn.dqn import MapBank, greedy_action
+from uavnav.learn.dqn import greedy_action
 from uavnav.learn.networks import QParams, q_values
 from uavnav.learn.planner import plan_spec, q_map
 from uavnav.learn.rollout import OUTCOME_NAMES, greedy_rollouts
-from uavnav.learn.train import map_bank
 from uavnav.maps.grid import GridMap
-from uavnav.mdp import core
 from uavnav.mdp.observations import observe
 
 
@@ -42,7 +41,7 @@ def _greedy_actions(
 ) -> jax.Array:
     """Greedy action of each cell (N, 3) of the bank's only map: compiled once per config and
     shape, not once per seed."""
-    envp = core.EnvParams(bank.occupancy[0], bank.start[0], bank.goal[0])
+    envp = env_params(bank, 0)
     zero = jnp.int32(0)
 
     planned = None

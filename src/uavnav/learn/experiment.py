@@ -21,11 +21,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.io import write_json, write_text
+from uavnav.learn.bank import map_bank
 from uavnav.learn.checkpoint import load_state, save_state
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.evaluate import greedy_rollout, policy_field
+from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.state import TrainState, policy_params
-from uavnav.learn.train import Trainer, map_bank, seed_keys
+from uavnav.learn.trainer import Trainer
 from uavnav.maps.grid import GridMap
 from uavnav.runs import METRIC_COLUMNS
 

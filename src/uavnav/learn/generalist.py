@@ -17,8 +17,9 @@ from typing import Any
 from uavnav.config import load_config, merge
 from uavnav.config.convert import from_dict, to_dict
 from uavnav.errors import ConfigError
+from uavnav.learn.bank import map_bank
 from uavnav.learn.config import DEFAULT_VARIANT, TrainConfig, preset
-from uavnav.learn.train import make_train, map_bank
+from uavnav.learn.train import make_train
 from uavnav.maps.generate import RandomMapConfig, generate_many
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE
 from uavnav.mdp.observations import ObservationConfig

@@ -19,12 +19,14 @@ from uavnav import __version__
 from uavnav.config.convert import from_dict
 from uavnav.config.user_files import read_yaml
 from uavnav.errors import ConfigError, MapError, RunFolderError
+from uavnav.learn.bank import map_bank
 from uavnav.learn.checkpoint import load_state
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.generalist import GeneralistConfig, observation_record
+from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.networks import QParams
 from uavnav.learn.state import TrainState, policy_params
-from uavnav.learn.train import make_train, map_bank, seed_keys
+from uavnav.learn.train import make_train
 from uavnav.maps.generate import generate
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.observations import ObservationConfig

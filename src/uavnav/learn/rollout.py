@@ -21,8 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from uavnav.errors import ConfigError
+from uavnav.learn.bank import MapBank, env_params
 from uavnav.learn.config import LearnerConfig, TrainConfig
-from uavnav.learn.dqn import MapBank, neighbours
+from uavnav.learn.dqn import neighbours
 from uavnav.learn.networks import QParams, q_values
 from uavnav.learn.planner import plan_spec, q_map
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance, tiebreak_with_visits
@@ -116,7 +117,7 @@ def _compiled_rollouts(
         return _tiebreak(q, valid, distance, visits, delta)
 
     def one(p: Any, bank: MapBank, m: jax.Array, delta: jax.Array) -> tuple[jax.Array, ...]:
-        envp = core.EnvParams(bank.occupancy[m], bank.start[m], bank.goal[m])
+        envp = env_params(bank, m)
         grid_shape = bank.occupancy.shape[1:]
         planned = None
         if learner is not None and learner.network == "planner":  # one plan per map and seed

@@ -1,6 +1,6 @@
-"""What a training run carries from step to step: the state a checkpoint saves, the per-episode
-metrics, and what each phase of a loop iteration hands to the next (see
-:mod:`uavnav.learn.train`)."""
+"""What a training run carries from step to step: the state a checkpoint saves, and what each
+phase of a loop iteration hands to the next (see :mod:`uavnav.learn.train`). The per-episode
+metrics it carries are :mod:`uavnav.learn.episode_metrics`."""
 
 from __future__ import annotations
 
@@ -10,32 +10,9 @@ import jax
 import optax
 
 from uavnav.learn import replay as rb
+from uavnav.learn.episode_metrics import EpisodeMetrics, EpisodeTotals
 from uavnav.learn.networks import QParams
 from uavnav.mdp import core
-
-
-class EpisodeTotals(NamedTuple):
-    """Running sums of the current episode."""
-
-    reward: jax.Array
-    steps: jax.Array
-    loss_sum: jax.Array
-    loss_count: jax.Array
-    q_sum: jax.Array
-
-
-class EpisodeMetrics(NamedTuple):
-    """Per-episode results, each (episodes,) per seed."""
-
-    reward: jax.Array
-    """Unshaped return."""
-    steps: jax.Array
-    loss: jax.Array
-    """Mean TD loss over the episode's updates (NaN when none)."""
-    epsilon: jax.Array
-    success: jax.Array
-    mean_q: jax.Array
-    """Mean over the episode's states of max_a Q(s, a)."""
 
 
 class TrainState(NamedTuple):

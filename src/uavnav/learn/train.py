@@ -1,142 +1,57 @@
-"""Compiled training: ``make_train(config, bank)`` → ``init``, ``run_until``, ``train``.
+"""Compiled training: ``make_train(config, bank)`` → a :class:`~uavnav.learn.trainer.Trainer`
+with ``init``, ``run_until``, ``advance`` and ``train``. This module is the loop itself.
 
 A whole run is one ``lax.while_loop`` over environment steps, with the seeds under ``vmap``.
 Each seed carries its own episode counter; a seed that has reached the requested episode is
 frozen (every write it would make is masked), so a seed's run is the same, bit for bit, whether
 it trains alone, in a batch, or in chunks between checkpoints (for the bits, see
-:data:`SEED_EXACT_COMPILER_OPTIONS`). ``run_until(state, E)`` advances every seed
-to exactly E episodes; ``train(keys)`` is ``run_until(init(keys), episodes)``. Long runs use
-``advance(state, n)`` instead: n loop iterations in which every seed runs at its own pace, so a
-seed with short episodes never idles while another finishes its chunk.
+:data:`~uavnav.learn.trainer.SEED_EXACT_COMPILER_OPTIONS`). ``run_until(state, E)`` advances
+every seed to exactly E episodes; ``train(keys)`` is ``run_until(init(keys), episodes)``. Long
+runs use ``advance(state, n)`` instead: n loop iterations in which every seed runs at its own
+pace, so a seed with short episodes never idles while another finishes its chunk.
 
-Per-episode metrics are written into fixed arrays inside the loop, so they come back stacked
-(seeds, episodes) with no host round trip.
+A loop iteration reads top to bottom: ``act`` (ε-greedy step, store the transition), ``learn``
+(one gradient update on a replayed batch), ``record`` (episode bookkeeping). What is not the
+loop lives beside it: the seeds' starting state (:mod:`uavnav.learn.initial_state`), the map
+bank (:mod:`uavnav.learn.bank`), the network's observations and Q-values
+(:mod:`uavnav.learn.q_function`), the per-episode metrics, written into fixed arrays inside the
+loop so they come back stacked (seeds, episodes) with no host round trip
+(:mod:`uavnav.learn.episode_metrics`), and the loss, targets and schedules
+(:mod:`uavnav.learn.dqn`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 
-from uavnav.errors import MapError
 from uavnav.learn import replay as rb
-from uavnav.learn.config import LearnerConfig, TrainConfig
+from uavnav.learn.bank import MapBank, env_params, free_starts
+from uavnav.learn.config import TrainConfig
 from uavnav.learn.dqn import (
-    MapBank,
     epsilon_at,
     greedy_from_geometry,
     loss_fn,
+    make_optimizer,
     neighbour_geometry,
     return_bounds,
     shaping_potential,
     step_size_scale,
     td_targets,
 )
+from uavnav.learn.episode_metrics import totals_after_step, write_episode, zero_totals
+from uavnav.learn.initial_state import initial_state
 from uavnav.learn.memory import check_training_memory, network_input_size
-from uavnav.learn.networks import (
-    QParams,
-    apply_mlp,
-    fourier_features,
-    init_mlp,
-    q_values,
-    weight_l2,
-)
-from uavnav.learn.planner import init_planner, plan_spec, planner_l2, q_lookup, value_maps
-from uavnav.learn.state import (
-    Acted,
-    EpisodeMetrics,
-    EpisodeTotals,
-    Learned,
-    TrainState,
-)
-from uavnav.maps.grid import GridMap
+from uavnav.learn.networks import q_values
+from uavnav.learn.q_function import q_function
+from uavnav.learn.state import Acted, Learned, TrainState
+from uavnav.learn.trainer import SEED_EXACT_COMPILER_OPTIONS, Trainer
 from uavnav.mdp import core
-from uavnav.mdp.observations import observe, pad_occupancy, patch_features
-
-
-def map_bank(grids: list[GridMap] | GridMap) -> MapBank:
-    """Stack maps of one shape into a bank (a single map is a bank of one)."""
-    grids = [grids] if isinstance(grids, GridMap) else list(grids)
-    shapes = {g.shape for g in grids}
-    if len(shapes) != 1:
-        raise MapError(f"maps trained together must share one shape, got {sorted(shapes)}")
-    return MapBank(
-        occupancy=jnp.asarray(np.stack([g.occupancy for g in grids])),
-        start=jnp.asarray(np.array([g.start for g in grids], dtype=np.int32)),
-        goal=jnp.asarray(np.array([g.goal for g in grids], dtype=np.int32)),
-    )
-
-
-def _env_params(bank: MapBank, m: jax.Array) -> core.EnvParams:
-    return core.EnvParams(bank.occupancy[m], bank.start[m], bank.goal[m])
 
 
 def _where(cond: jax.Array, new: object, old: object) -> object:
     return jax.tree.map(lambda a, b: jnp.where(cond, a, b), new, old)
-
-
-def _zero_totals() -> EpisodeTotals:
-    z = jnp.float32(0.0)
-    return EpisodeTotals(z, jnp.int32(0), z, jnp.int32(0), z)
-
-
-@dataclass(frozen=True)
-class Trainer:
-    """The compiled functions of one configuration (see module docstring)."""
-
-    config: TrainConfig
-    init: Callable[[jax.Array], TrainState]
-    """keys (S, 2) → batched state."""
-    run_until: Callable[[TrainState, jax.Array], TrainState]
-    """Advance every seed to the given episode count."""
-    advance: Callable[[TrainState, jax.Array], TrainState]
-    """Run up to the given number of loop iterations, each seed until it has done all its
-    episodes: no seed waits for another before the very end of the run."""
-    greedy_q: Callable[[TrainState, jax.Array], jax.Array]
-    """(S, ...) Q-values of observations for every seed."""
-
-    def train(self, keys: jax.Array) -> TrainState:
-        """A whole run for the seeds' keys."""
-        return self.run_until(self.init(keys), jnp.int32(self.config.episodes))
-
-
-#: XLA options of the compiled training loop. XLA:CPU hands matrix products and reductions to
-#: YNNPACK fusions by default, and those were measured to round differently at vmap width 1
-#: than at widths ≥ 2 (a seed trained alone drifted from the same seed in a batch after its
-#: first update). With them off, XLA's own kernels give a seed the same bits alone, in any
-#: batch, and in chunks; measured on this machine at no cost in speed (bench/train_speed.py).
-#: The sums that feed back into training are also written in a fixed order
-#: (:mod:`uavnav.learn.fixed_order`), so this does not rest on XLA's choices alone.
-SEED_EXACT_COMPILER_OPTIONS: dict[str, str] = {"xla_cpu_experimental_ynn_fusion_type": ""}
-
-
-def make_optimizer(cfg: LearnerConfig) -> optax.GradientTransformation:
-    """Adam, optionally after global-norm clipping. L2 is in the loss, not the optimiser."""
-    adam = optax.adam(cfg.learning_rate)
-    return (
-        optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), adam)
-        if cfg.max_grad_norm
-        else adam
-    )
-
-
-def free_starts(bank: MapBank) -> tuple[jax.Array, jax.Array]:
-    """Where exploring starts may begin on each map: free cells other than the goal, (M, K, 3)
-    padded with each map's first such cell, and how many there are, (M,)."""
-    occupancy, goal = np.asarray(bank.occupancy), np.asarray(bank.goal)
-    per_map = []
-    for occ, g in zip(occupancy, goal, strict=True):
-        free = ~occ
-        free[tuple(g)] = False
-        per_map.append(np.argwhere(free).astype(np.int32))
-    width = max(len(c) for c in per_map)
-    cells = np.stack([np.concatenate([c, np.repeat(c[:1], width - len(c), 0)]) for c in per_map])
-    return jnp.asarray(cells), jnp.asarray([len(c) for c in per_map], dtype=jnp.int32)
 
 
 def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
@@ -145,12 +60,10 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     Refuses (ConfigError) a config whose estimated memory exceeds the machine's limit
     (:func:`uavnav.learn.memory.check_training_memory`) before anything is compiled.
     """
-    lcfg, mcfg, ocfg = config.learner, config.mdp, config.observation
+    lcfg, mcfg = config.learner, config.mdp
     n_maps = bank.occupancy.shape[0]
     grid_shape = tuple(int(s) for s in bank.occupancy.shape[1:])
-    octaves = lcfg.input_octaves
-    # What the network sees: the observation, through Fourier features when they are on. They
-    # are computed once per step and stored in the buffer, so updates never recompute them.
+    # What the network sees: the observation, through Fourier features when they are on.
     obs_size = network_input_size(config, grid_shape)
     value_bounds = (
         return_bounds(mcfg, lcfg, grid_shape) if lcfg.bounded_targets else None  # type: ignore[arg-type]
@@ -170,90 +83,10 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
     if lcfg.exploring_starts:
         start_cells, start_counts = free_starts(bank)
 
-    if ocfg.kind == "patch":
-        padded = pad_occupancy(bank.occupancy, ocfg.patch_radius)
-
-        def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
-            goal = bank.goal[m]
-            obs = patch_features(padded, m, position, goal, grid_shape, ocfg.patch_radius)
-            return fourier_features(obs, octaves)
-
-    else:
-
-        def obs_of(m: jax.Array, position: jax.Array) -> jax.Array:
-            return fourier_features(observe(_env_params(bank, m), position, ocfg), octaves)
-
-    planner = lcfg.network == "planner"
-    spec = plan_spec(lcfg, mcfg)
-
-    def plan_values(params: QParams) -> jax.Array:
-        """The planner's value maps of every map of the bank under ``params``."""
-        return value_maps(params, bank.occupancy, bank.goal, spec)  # type: ignore[arg-type]
-
-    def q_of(
-        params: QParams, values: jax.Array | None, m: jax.Array, position: jax.Array, obs: jax.Array
-    ) -> jax.Array:
-        """Q (6,) of one state: the MLP on its observation, or the planner's look-up."""
-        if not planner:
-            return apply_mlp(params, obs)
-        grid = bank.occupancy[m]
-        return q_lookup(params, grid, bank.goal[m], values[m], position, spec)  # type: ignore[arg-type,index]
-
-    def q_batch(
-        values: jax.Array | None, maps: jax.Array, positions: jax.Array
-    ) -> Callable[[QParams, jax.Array], jax.Array]:
-        """``q_fn(params, obs)`` (B, 6) of a replayed batch for the loss and the TD targets."""
-        if not planner:
-            return apply_mlp
-        return lambda p, obs: jax.vmap(lambda m, s, o: q_of(p, values, m, s, o))(
-            maps, positions, obs
-        )
+    net = q_function(config, bank)
 
     def init_one(key: jax.Array) -> TrainState:
-        k_net, k_map, k_run = jax.random.split(key, 3)
-        if planner:
-            params = init_planner(lcfg.plan_kernel)
-        else:
-            params = init_mlp(k_net, (obs_size, *lcfg.hidden, 6))
-        if lcfg.optimistic_init:  # every Q starts near the best return the MDP can pay
-            last = params[-1]
-            high = jnp.float32(return_bounds(mcfg, lcfg, grid_shape)[1])  # type: ignore[arg-type]
-            params = (*params[:-1], last._replace(b=jnp.full_like(last.b, high)))
-        m = jax.random.randint(k_map, (), 0, n_maps)
-        env = core.reset(_env_params(bank, m))
-        example = rb.Transition(
-            obs=jnp.zeros((obs_size,), jnp.float32),
-            position=jnp.zeros((3,), jnp.int32),
-            action=jnp.int32(0),
-            reward=jnp.float32(0.0),
-            next_obs=jnp.zeros((obs_size,), jnp.float32),
-            next_position=jnp.zeros((3,), jnp.int32),
-            done=jnp.bool_(False),
-            goal=jnp.bool_(False),
-            map_index=jnp.int32(0),
-            next_valid=jnp.zeros((6,), jnp.bool_),
-            next_distance=jnp.zeros((6,), jnp.float32),
-        )
-        replay = None if lcfg.replay == "none" else rb.init(example, lcfg.buffer_size)
-        visits = jnp.zeros((n_maps, *grid_shape), jnp.int32) if lcfg.count_bonus else None
-        nan = jnp.full((episodes,), jnp.nan, jnp.float32)
-        return TrainState(
-            params=params,
-            target_params=params,
-            opt_state=optimizer.init(params),
-            replay=replay,
-            visits=visits,
-            env=env,
-            map_index=m,
-            key=k_run,
-            total_steps=jnp.int32(0),
-            updates=jnp.int32(0),
-            episode=jnp.int32(0),
-            totals=_zero_totals(),
-            metrics=EpisodeMetrics(nan, nan, nan, nan, nan, nan),
-            average_params=params if lcfg.average_policy else None,
-            value_maps=plan_values(params) if planner else None,
-        )
+        return initial_state(key, config, bank, obs_size, optimizer, net.plan_values)
 
     # A loop iteration is three vmapped phases: ``act`` (ε-greedy step, store the transition),
     # ``learn`` (one gradient update on a replayed batch, see ``learn_batch``) and ``record``
@@ -264,10 +97,10 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         key, k_step = jax.random.split(ts.key)
         u = jax.random.uniform(k_step, (n_draws + batch_size,))
         m = ts.map_index
-        envp = _env_params(bank, m)
+        envp = env_params(bank, m)
         position = ts.env.position
-        obs = obs_of(m, position)
-        q = q_of(ts.params, ts.value_maps, m, position, obs)
+        obs = net.observe(m, position)
+        q = net.of_state(ts.params, ts.value_maps, m, position, obs)
         clock = ts.episode if lcfg.epsilon_unit == "episode" else ts.total_steps
         eps = epsilon_at(clock, lcfg)
         explore = u[0] < eps
@@ -299,7 +132,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             position=position,
             action=action,
             reward=learn_reward,
-            next_obs=obs_of(m, next_position),
+            next_obs=net.observe(m, next_position),
             next_position=next_position,
             done=res.terminated,
             goal=res.outcome == core.OUTCOME_GOAL,
@@ -342,7 +175,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             (data.next_valid, data.next_distance),
             ts.params,
             value_bounds,
-            q_batch(ts.value_maps, data.map_index, data.next_position),
+            net.of_batch(ts.value_maps, data.map_index, data.next_position),
         )
         (_, info), grads = jax.value_and_grad(loss_fn, has_aux=True)(
             ts.params,
@@ -352,8 +185,8 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             targets,
             weight,
             lcfg,
-            q_batch(ts.value_maps, data.map_index, data.position),
-            planner_l2 if planner else weight_l2,
+            net.of_batch(ts.value_maps, data.map_index, data.position),
+            net.l2,
         )
         deltas, opt_state = optimizer.update(grads, ts.opt_state, ts.params)
         if lcfg.final_lr_fraction < 1.0:
@@ -421,11 +254,11 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             learned = learned._replace(
                 target_params=jax.vmap(_where)(sync, learned.params, learned.target_params)
             )
-            if planner:  # the value maps follow the target parameters; planned only on a copy
+            if net.planner:  # the value maps follow the target parameters; planned only on a copy
                 learned = learned._replace(
                     value_maps=jax.lax.cond(
                         jnp.any(sync),
-                        lambda p, old: jax.vmap(_where)(sync, jax.vmap(plan_values)(p), old),
+                        lambda p, old: jax.vmap(_where)(sync, jax.vmap(net.plan_values)(p), old),
                         lambda p, old: old,
                         learned.target_params,
                         learned.value_maps,
@@ -435,34 +268,15 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
 
     def record(ts: TrainState, acted: Acted, learned: Learned, active: jax.Array) -> TrainState:
         res, do_update = acted.res, acted.do_update
-        t = ts.totals
-        totals = EpisodeTotals(
-            reward=t.reward + res.reward,
-            steps=t.steps + 1,
-            loss_sum=t.loss_sum + jnp.where(do_update, learned.td_loss, 0.0),
-            loss_count=t.loss_count + do_update.astype(jnp.int32),
-            q_sum=t.q_sum + jnp.max(acted.q),
-        )
+        totals = totals_after_step(ts.totals, res.reward, learned.td_loss, do_update, acted.q)
         done = res.terminated | res.truncated
         finish = active & done
         row = jnp.minimum(ts.episode, episodes - 1)
-        values = EpisodeMetrics(
-            reward=totals.reward,
-            steps=totals.steps.astype(jnp.float32),
-            loss=jnp.where(
-                totals.loss_count > 0, totals.loss_sum / jnp.maximum(totals.loss_count, 1), jnp.nan
-            ),
-            epsilon=acted.eps,
-            success=(res.outcome == core.OUTCOME_GOAL).astype(jnp.float32),
-            mean_q=totals.q_sum / totals.steps,
-        )
-        metrics = jax.tree.map(
-            lambda arr, v: arr.at[row].set(jnp.where(finish, v, arr[row])), ts.metrics, values
-        )
+        metrics = write_episode(ts.metrics, row, finish, totals, acted.eps, res.outcome)
         m = ts.map_index
         u = acted.u
         next_map = jnp.minimum((u[2] * n_maps).astype(jnp.int32), n_maps - 1) if n_maps > 1 else m
-        fresh = core.reset(_env_params(bank, next_map))
+        fresh = core.reset(env_params(bank, next_map))
         if lcfg.exploring_starts:  # a random free cell instead of the map's start
             pick = jnp.minimum(
                 (u[4] * start_counts[next_map]).astype(jnp.int32), start_counts[next_map] - 1
@@ -488,7 +302,7 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
             total_steps=ts.total_steps + active.astype(jnp.int32),
             updates=learned.updates,
             episode=ts.episode + finish.astype(jnp.int32),
-            totals=_where(active, _where(done, _zero_totals(), totals), ts.totals),
+            totals=_where(active, _where(done, zero_totals(), totals), ts.totals),
             metrics=metrics,
             average_params=average,
             value_maps=learned.value_maps,
@@ -529,8 +343,3 @@ def make_train(config: TrainConfig, bank: MapBank) -> Trainer:
         advance=jax.jit(advance, compiler_options=SEED_EXACT_COMPILER_OPTIONS),
         greedy_q=jax.jit(greedy_q),
     )
-
-
-def seed_keys(seeds: tuple[int, ...] | list[int]) -> jax.Array:
-    """One independent key per seed (``PRNGKey(seed)``; never shared, only split)."""
-    return jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
