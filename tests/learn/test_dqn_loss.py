@@ -35,7 +35,7 @@ def table_network(rows: list[list[float]]) -> tuple[Dense, ...]:
     return (Dense(w=jnp.asarray(rows, jnp.float32), b=jnp.zeros(6, jnp.float32)),)
 
 
-def targets_for(q_next, reward, done, next_position, cfg: LearnerConfig) -> np.ndarray:
+def targets_for(q_next, reward, done, next_position, cfg: LearnerConfig, bounds=None) -> np.ndarray:
     n = len(q_next)
     return np.asarray(
         td_targets(
@@ -47,6 +47,7 @@ def targets_for(q_next, reward, done, next_position, cfg: LearnerConfig) -> np.n
             jnp.zeros(n, jnp.int32),
             BANK,
             cfg,
+            bounds=bounds,
         )
     )
 
@@ -93,20 +94,7 @@ def test_bounded_targets_clip_only_what_no_return_can_reach() -> None:
     cells = [[2, 2, 2], [1, 2, 2], [3, 2, 2]]
     free = targets_for(q_next, reward, done, cells, cfg)
     np.testing.assert_allclose(free, [269.0, 44.0, -451.0], rtol=1e-6)
-    n = len(q_next)
-    bounded = np.asarray(
-        td_targets(
-            table_network(q_next),
-            jnp.eye(n, dtype=jnp.float32),
-            jnp.asarray(reward, jnp.float32),
-            jnp.asarray(done),
-            jnp.asarray(cells, jnp.int32),
-            jnp.zeros(n, jnp.int32),
-            BANK,
-            cfg,
-            bounds=(-100.0, 100.0),
-        )
-    )
+    bounded = targets_for(q_next, reward, done, cells, cfg, bounds=(-100.0, 100.0))
     np.testing.assert_allclose(bounded, [100.0, 44.0, -100.0], rtol=1e-6)
 
 
