@@ -12,7 +12,8 @@ import numpy as np
 
 from uavnav.errors import TrajectoryError
 
-#: Orders accepted by :func:`minimum_derivative` (2 acceleration, 3 jerk, 4 snap, 5 crackle, 6).
+#: Orders accepted by :func:`~uavnav.trajectory.min_derivative.minimum_derivative` (2
+#: acceleration, 3 jerk, 4 snap, 5 crackle, 6).
 ORDERS = (2, 3, 4, 5, 6)
 
 #: Consecutive waypoints closer than this (metres) are merged into one by default.

@@ -60,7 +60,8 @@ def travel_headings(
 
 @dataclass(frozen=True, eq=False)
 class MinSnapTrajectory:
-    """A minimum-snap position spline plus a separate yaw spline: a :class:`Reference`.
+    """A minimum-snap position spline plus a separate yaw spline: a
+    :class:`~uavnav.trajectory.flat.Reference`.
 
     Build it with :meth:`through`; it is then a pure function of time (``flat(t)``).
     """
