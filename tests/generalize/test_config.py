@@ -3,9 +3,8 @@ from __future__ import annotations
 import pytest
 
 from uavnav.errors import ConfigError
-from uavnav.learn.config import VARIANTS
+from uavnav.learn.config import VARIANTS, TrainConfig
 from uavnav.learn.generalist import GeneralistConfig, generalist_config
-from uavnav.learn.train import TrainConfig
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE
 
 
@@ -56,7 +55,7 @@ def test_unknown_key_is_named() -> None:
 
 def test_the_dataclass_and_the_loader_agree_on_every_default() -> None:
     """Defaults stored once: GeneralistConfig() is what `train-generalist` trains by default."""
-    from uavnav.config import from_dict
+    from uavnav.config.convert import from_dict
 
     assert GeneralistConfig() == generalist_config()
     assert GeneralistConfig().train_maps == 256 and GeneralistConfig().train.episodes == 1500

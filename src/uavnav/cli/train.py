@@ -15,7 +15,7 @@ from uavnav.cli.options import (
     seeds_option,
     set_option,
 )
-from uavnav.config import field_default
+from uavnav.config.describe import field_default
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps import load_map
 

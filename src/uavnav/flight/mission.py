@@ -19,17 +19,17 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uavnav.errors import ConfigError
+from uavnav.flight.airframe import AIRFRAMES, airframe_by_name
 from uavnav.flight.controller import ControllerGains
 from uavnav.flight.disturbance import DisturbanceConfig, flown_airframe
 from uavnav.flight.flatness import FeasibilityReport, FlightLimits, feasibility
-from uavnav.flight.quadrotor import AIRFRAMES, airframe_by_name
 from uavnav.flight.simulate import FlightResult, flight_metrics, simulate, simulate_trials
 from uavnav.maps.geo_origin import GeoOrigin
 from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
 from uavnav.plan.line_of_sight import line_of_sight_m
 from uavnav.plan.waypoints import as_cells, path_length, prune_waypoints
-from uavnav.trajectory.min_derivative import MinSnapTrajectory
+from uavnav.trajectory.min_snap import MinSnapTrajectory
 from uavnav.trajectory.safety import (
     StretchResult,
     ensure_clear,
@@ -271,7 +271,7 @@ def _record(
 
 def _changed(disturbance: DisturbanceConfig) -> dict[str, Any]:
     """The disturbance's fields that differ from the defaults (seed aside)."""
-    from uavnav.config import to_dict
+    from uavnav.config.convert import to_dict
 
     default = to_dict(DisturbanceConfig())
     return {k: v for k, v in to_dict(disturbance).items() if k != "seed" and v != default[k]}

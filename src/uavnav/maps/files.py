@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from uavnav.config import read_text, safe_load_unique
+from uavnav.config.user_files import read_text, safe_load_unique
 from uavnav.errors import MapError
 
 

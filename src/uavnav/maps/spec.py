@@ -54,7 +54,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from uavnav.config import from_dict
+from uavnav.config.convert import from_dict
 from uavnav.errors import MapError, UavnavError
 from uavnav.maps.ends import Ends, build_grid, override_grid
 from uavnav.maps.files import read_yaml_mapping
