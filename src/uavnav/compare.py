@@ -172,7 +172,8 @@ def rule_reference(grid: GridMap, mdp: MDPConfig, *, visit_memory: bool) -> dict
     and its lengths only when it arrives (``length`` after waypoint pruning, as for the
     planners)."""
     from uavnav.learn.bank import map_bank
-    from uavnav.learn.rollout import OUTCOME_NAMES, rule_rollouts
+    from uavnav.learn.rollout import rule_rollouts
+    from uavnav.mdp.core import OUTCOME_NAMES
     from uavnav.plan.waypoints import path_length, prune_waypoints
 
     batch = rule_rollouts(map_bank(grid), mdp, visit_memory=visit_memory)

@@ -22,7 +22,6 @@ from uavnav.learn.bank import MapBank, map_bank
 from uavnav.learn.generalist import GeneralistConfig
 from uavnav.learn.policy import Policy, load_policy, read_manifest, read_run_config
 from uavnav.learn.rollout import (
-    OUTCOME_NAMES,
     RolloutBatch,
     check_delta,
     greedy_rollouts,
@@ -37,7 +36,7 @@ from uavnav.maps.held_out import (
     load_map_files,
     map_files,
 )
-from uavnav.mdp.core import MDPConfig
+from uavnav.mdp.core import OUTCOME_NAMES, MDPConfig
 from uavnav.plan.astar import astar
 
 #: Label suffix of a row evaluated with the per-episode visit memory.

@@ -19,6 +19,7 @@ from uavnav.learn.rollout import greedy_rollouts
 from uavnav.maps.generate import RandomMapConfig
 from uavnav.maps.grid import GridMap
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE, held_out_distribution, held_out_maps
+from uavnav.mdp import core
 
 
 def _always(action: int, obs_size: int) -> tuple[Dense, ...]:
@@ -39,7 +40,9 @@ def test_hand_worked_rollouts_goal_obstacle_timeout() -> None:
         GridMap(occ, start=(0, 0, 0), goal=(4, 1, 0)),  # stuck against the edge at row 4
     ]
     batch = greedy_rollouts(_always(0, cfg.observation.size((5, 2, 2))), map_bank(grids), cfg)
-    assert batch.outcome.tolist() == [[0, 1, 2]]
+    assert batch.outcome.tolist() == [
+        [core.OUTCOME_GOAL, core.OUTCOME_OBSTACLE, core.OUTCOME_TIMEOUT]
+    ]
     assert batch.steps.tolist() == [[4, 2, 7]]
     assert batch.paths[0, 0, :5].tolist() == [[r, 0, 0] for r in range(5)]
     assert batch.paths[0, 2, -1].tolist() == [4, 0, 0]
@@ -50,13 +53,12 @@ def test_vectorised_rollout_matches_the_one_map_loop(tiny_generalist: Path) -> N
     policy = load_policy(tiny_generalist)
     grids = held_out_maps(RandomMapConfig(shape=(6, 6, 3), density=0.1), 5)
     batch = greedy_rollouts(policy.params, map_bank(grids), policy.config)
-    names = {"goal": 0, "obstacle": 1, "timeout": 2}
     for s in range(len(policy.config.seeds)):
         params = tuple(Dense(layer.w[s], layer.b[s]) for layer in policy.params)
         for m, grid in enumerate(grids):
             ref = greedy_rollout(params, grid, policy.config)
             assert batch.steps[s, m] == ref.steps
-            assert batch.outcome[s, m] == names[ref.outcome]
+            assert core.OUTCOME_NAMES[batch.outcome[s, m]] == ref.outcome
             assert np.array_equal(batch.paths[s, m, : ref.steps + 1], ref.path)
 
 

@@ -46,10 +46,12 @@ def test_the_rule_cycles_in_the_trap_and_the_memory_walks_round_it() -> None:
     bank = map_bank([TRAP])
     net = _zero_q(cfg.observation.size(TRAP.shape))
     plain = greedy_rollouts(net, bank, cfg)
-    assert plain.outcome.tolist() == [[2]] and plain.steps.tolist() == [[30]]
+    assert plain.outcome.tolist() == [[core.OUTCOME_TIMEOUT]] and plain.steps.tolist() == [[30]]
     assert plain.paths[0, 0, :5, :2].tolist() == [[1, 1], [1, 2], [1, 1], [1, 2], [1, 1]]
     memory = greedy_rollouts(net, bank, cfg, visit_memory=True)
-    assert memory.outcome.tolist() == [[0]] and memory.steps.tolist() == [[9]]  # = A* steps
+    assert memory.outcome.tolist() == [[core.OUTCOME_GOAL]] and memory.steps.tolist() == [
+        [9]
+    ]  # = A* steps
     assert memory.paths[0, 0, :10, :2].tolist() == [list(c) for c in AROUND]
     assert memory.rule_agreements.tolist() == [[9]]  # Q ≡ 0: every move is the rule's
     for mem, want in ((False, plain), (True, memory)):
@@ -66,7 +68,7 @@ def test_memory_only_acts_where_the_tiebreak_does() -> None:
     memory = greedy_rollouts(net, bank, cfg, visit_memory=True)
     assert np.array_equal(plain.paths, memory.paths)
     # argmax of Q ≡ 0 is action 0 (+row), straight into the wall at (2, 1, 0).
-    assert memory.outcome.tolist() == [[1]] and memory.steps.tolist() == [[1]]
+    assert memory.outcome.tolist() == [[core.OUTCOME_OBSTACLE]] and memory.steps.tolist() == [[1]]
     assert memory.rule_agreements.tolist() == [[0]]  # the rule would have gone to (1, 2)
 
 
@@ -126,7 +128,6 @@ def test_vectorised_memory_rollout_matches_a_plain_loop(
     cfg = policy.config
     grids = held_out_maps(RandomMapConfig(shape=(6, 6, 3), density=0.3), 6)
     d = cfg.learner.tiebreak_delta if delta is None else delta
-    names = ("goal", "obstacle", "timeout")
     batch = greedy_rollouts(policy.params, map_bank(grids), cfg, visit_memory=True, delta=delta)
     for s in range(len(cfg.seeds)):
         params = tuple(Dense(layer.w[s], layer.b[s]) for layer in policy.params)
@@ -134,7 +135,7 @@ def test_vectorised_memory_rollout_matches_a_plain_loop(
             outcome, steps, path, agree = _reference(
                 _q_table(params, grid, cfg), grid, cfg.mdp, d, memory=True
             )
-            assert names[batch.outcome[s, m]] == outcome
+            assert core.OUTCOME_NAMES[batch.outcome[s, m]] == outcome
             assert batch.steps[s, m] == steps
             assert batch.paths[s, m, : steps + 1].tolist() == [list(c) for c in path]
             assert batch.rule_agreements[s, m] == agree

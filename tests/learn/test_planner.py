@@ -24,6 +24,7 @@ from uavnav.learn.rollout import greedy_rollouts
 from uavnav.maps.detours import detour, detour_family
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.presets import preset
+from uavnav.mdp import core
 from uavnav.mdp.core import MDPConfig
 from uavnav.plan.astar import astar
 
@@ -51,7 +52,7 @@ def test_with_the_mdp_rewards_the_greedy_path_is_as_short_as_astar(grid) -> None
     cfg = train_config("proposed", overrides=["learner.network=planner"])
     params = jax.tree.map(lambda x: x[None], mdp_rewards())
     batch = greedy_rollouts(params, map_bank(grid), cfg, delta=0.0)
-    assert batch.outcome[0, 0] == 0  # goal
+    assert batch.outcome[0, 0] == core.OUTCOME_GOAL
     assert batch.steps[0, 0] == astar(grid).steps
 
 

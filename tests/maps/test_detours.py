@@ -9,6 +9,7 @@ from uavnav.learn.bank import map_bank
 from uavnav.learn.rollout import rule_rollouts
 from uavnav.maps.detours import KINDS, detour, detour_family, detour_map, rule_arrives
 from uavnav.maps.presets import paper, preset
+from uavnav.mdp import core
 from uavnav.mdp.core import MDPConfig
 from uavnav.plan.astar import astar
 
@@ -38,7 +39,7 @@ def test_numpy_rule_agrees_with_rule_rollouts() -> None:
     mdp = MDPConfig()
     for grid in [detour(), paper(), *detour_family(0, per_kind=1)]:
         outcome = int(rule_rollouts(map_bank(grid), mdp).outcome[0, 0])
-        assert (outcome == 0) == rule_arrives(grid, mdp.max_steps), grid.name
+        assert (outcome == core.OUTCOME_GOAL) == rule_arrives(grid, mdp.max_steps), grid.name
 
 
 def test_family_is_reproducible_and_seeded() -> None:

@@ -153,3 +153,11 @@ def test_truncation_is_not_termination() -> None:
 def test_bad_mdp_config_raises(field: str, value: object) -> None:
     with pytest.raises(ConfigError, match=f"mdp.{field}"):
         core.MDPConfig(**{field: value})  # type: ignore[arg-type]
+
+
+def test_outcome_names_are_indexed_by_their_codes() -> None:
+    """One table for steps and episodes: every code, the timeout included, names itself."""
+    codes = {**OUTCOME_CODES, "timeout": core.OUTCOME_TIMEOUT}
+    assert sorted(codes.values()) == list(range(len(core.OUTCOME_NAMES)))
+    for name, code in codes.items():
+        assert core.OUTCOME_NAMES[code] == name

@@ -18,8 +18,9 @@ from uavnav.learn.config import TrainConfig
 from uavnav.learn.dqn import greedy_action
 from uavnav.learn.networks import QParams, q_values
 from uavnav.learn.planner import plan_spec, q_map
-from uavnav.learn.rollout import OUTCOME_NAMES, greedy_rollouts
+from uavnav.learn.rollout import greedy_rollouts
 from uavnav.maps.grid import GridMap
+from uavnav.mdp.core import OUTCOME_NAMES
 from uavnav.mdp.observations import observe
 
 

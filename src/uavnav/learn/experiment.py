@@ -138,7 +138,8 @@ def learning_vs_rule(config: TrainConfig, state: TrainState, grid: GridMap) -> d
     network's argmax alone; ``delta_probe``: success and steps at each δ of
     :data:`DELTA_PROBES` (the same networks, evaluated only).
     """
-    from uavnav.learn.rollout import OUTCOME_NAMES, greedy_rollouts
+    from uavnav.learn.rollout import greedy_rollouts
+    from uavnav.mdp.core import OUTCOME_NAMES
 
     bank = map_bank(grid)
 

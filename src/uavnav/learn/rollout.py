@@ -31,10 +31,6 @@ from uavnav.mdp import core
 from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig, observe
 
-#: Outcome of a roll-out, by the code in :attr:`RolloutBatch.outcome` (leaving the grid counts as
-#: an obstacle).
-OUTCOME_NAMES = ("goal", "obstacle", "timeout")
-
 
 class RolloutBatch:
     """Greedy episodes of S networks on M maps: arrays of shape (S, M) (paths (S, M, T+1, 3))."""
@@ -47,7 +43,8 @@ class RolloutBatch:
         rule_agreements: np.ndarray,
     ) -> None:
         self.outcome = outcome
-        """int: 0 goal, 1 obstacle, 2 timeout (index into OUTCOME_NAMES)."""
+        """int: how each episode ended, :data:`~uavnav.mdp.core.OUTCOME_GOAL`, ``_OBSTACLE``
+        (leaving the grid counts as one) or ``_TIMEOUT``; names in ``core.OUTCOME_NAMES``."""
         self.steps = steps
         """int: moves made until termination, or max_steps."""
         self.paths = paths
@@ -150,11 +147,8 @@ def _compiled_rollouts(
             carry = _Carry(
                 state=new_state,
                 done=c.done | res.terminated,
-                outcome=jnp.where(
-                    live & res.terminated,
-                    jnp.where(res.outcome == core.OUTCOME_GOAL, 0, 1),
-                    c.outcome,
-                ),
+                # an episode terminates at the goal or at an obstacle (off grid: one too)
+                outcome=jnp.where(live & res.terminated, res.outcome, c.outcome),
                 steps=c.steps + live.astype(jnp.int32),
                 agreements=c.agreements + (live & agrees).astype(jnp.int32),
                 visits=visits_after,
@@ -166,7 +160,12 @@ def _compiled_rollouts(
         if visit_memory:
             visits0 = visits0.at[start[0], start[1], start[2]].set(1)
         init = _Carry(
-            core.reset(envp), jnp.bool_(False), jnp.int32(2), jnp.int32(0), jnp.int32(0), visits0
+            core.reset(envp),
+            jnp.bool_(False),
+            jnp.int32(core.OUTCOME_TIMEOUT),
+            jnp.int32(0),
+            jnp.int32(0),
+            visits0,
         )
         last, positions = jax.lax.scan(body, init, None, mdp.max_steps)
         path = jnp.concatenate([start[None], positions], axis=0)

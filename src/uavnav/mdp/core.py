@@ -29,8 +29,11 @@ import numpy as np
 from uavnav.errors import ConfigError
 from uavnav.maps.grid import MOVES, GridMap
 
-#: Outcome codes of a step.
-OUTCOME_NONE, OUTCOME_GOAL, OUTCOME_OBSTACLE, OUTCOME_OFF_GRID = 0, 1, 2, 3
+#: Outcome codes, one table for steps and episodes: a step yields none, goal, obstacle or
+#: off_grid; an episode that used up ``max_steps`` ends in timeout (never a step's outcome).
+OUTCOME_NONE, OUTCOME_GOAL, OUTCOME_OBSTACLE, OUTCOME_OFF_GRID, OUTCOME_TIMEOUT = 0, 1, 2, 3, 4
+#: The name of each outcome code (indexed by the code).
+OUTCOME_NAMES = ("none", "goal", "obstacle", "off_grid", "timeout")
 
 
 @dataclass(frozen=True)

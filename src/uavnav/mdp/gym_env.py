@@ -17,13 +17,6 @@ from uavnav.maps.grid import GridMap
 from uavnav.mdp import core
 from uavnav.mdp.observations import ObservationConfig, observe
 
-OUTCOME_NAMES = {
-    core.OUTCOME_NONE: "none",
-    core.OUTCOME_GOAL: "goal",
-    core.OUTCOME_OBSTACLE: "obstacle",
-    core.OUTCOME_OFF_GRID: "off_grid",
-}
-
 
 def _as(cls: type, value: Any, where: str) -> Any:
     if value is None:
@@ -80,7 +73,7 @@ class Grid3DEnv(gym.Env):
         self._state = result.state
         info = {
             "position": np.array(result.state.position),
-            "outcome": OUTCOME_NAMES[int(result.outcome)],
+            "outcome": core.OUTCOME_NAMES[int(result.outcome)],
         }
         return (
             self._obs(),
