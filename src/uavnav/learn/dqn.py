@@ -24,7 +24,7 @@ from uavnav.learn.config import LearnerConfig
 from uavnav.learn.fixed_order import pairwise_sum
 from uavnav.learn.networks import QParams, apply_mlp, weight_l2
 from uavnav.learn.tiebreak import goal_distances, tiebreak_by_distance
-from uavnav.mdp.core import MOVES_JAX, MDPConfig
+from uavnav.mdp.core import MOVES_JAX, MDPConfig, in_grid
 
 
 def neighbours(
@@ -32,9 +32,7 @@ def neighbours(
 ) -> tuple[jax.Array, jax.Array]:
     """Next cells (6, 3) of the six actions and whether each is inside the grid and free."""
     target = position[None, :] + MOVES_JAX
-    shape = jnp.asarray(bank.occupancy.shape[1:], dtype=jnp.int32)
-    inside = jnp.all((target >= 0) & (target < shape), axis=-1)
-    c = jnp.clip(target, 0, shape - 1)
+    inside, c = in_grid(target, bank.occupancy.shape[1:])
     blocked = bank.occupancy[map_index, c[:, 0], c[:, 1], c[:, 2]]
     return target, inside & ~blocked
 

@@ -117,13 +117,19 @@ def reset(params: EnvParams) -> EnvState:
     return EnvState(position=params.start.astype(jnp.int32), time=jnp.int32(0))
 
 
+def in_grid(cells: jax.Array, shape: tuple[int, ...]) -> tuple[jax.Array, jax.Array]:
+    """Whether each cell (..., 3) lies inside a grid of ``shape``, and the cells clipped into it
+    (safe to index with; only a cell inside is what it says). The one geometry of a move, for
+    the step and for the learners' look at all six neighbours."""
+    bound = jnp.asarray(shape, dtype=jnp.int32)
+    return jnp.all((cells >= 0) & (cells < bound), axis=-1), jnp.clip(cells, 0, bound - 1)
+
+
 def step(params: EnvParams, state: EnvState, action: jax.Array, cfg: MDPConfig) -> StepResult:
     """One transition of the paper's MDP (see the module docstring for the rules)."""
     move = MOVES_JAX[action]
     target = state.position + move
-    shape = jnp.asarray(params.occupancy.shape, dtype=jnp.int32)
-    inside = jnp.all((target >= 0) & (target < shape))
-    clipped = jnp.clip(target, 0, shape - 1)
+    inside, clipped = in_grid(target, params.occupancy.shape)
     hit_obstacle = params.occupancy[clipped[0], clipped[1], clipped[2]] & inside
     if cfg.out_of_grid == "obstacle":
         hit_obstacle = hit_obstacle | ~inside
