@@ -64,7 +64,8 @@ def held_out_distribution(
                 f"maps.KEY=VALUE (e.g. maps.density=0.2); got {', '.join(wrong) or 'maps'}"
             )
         data = merge(data, nested["maps"])
-        where = f"{where} with --set {' '.join(overrides)}".strip()
+        given = f"--set {' '.join(overrides)}"
+        where = f"{where} with {given}" if where else given
     try:
         return merged_into(base, data)
     except UavnavError as exc:
