@@ -176,7 +176,7 @@ def test_held_out_distribution_refuses_the_old_mini_language_and_other_keys() ->
     with pytest.raises(ConfigError, match=r"maps\.KEY=VALUE .* got learner"):
         held_out_distribution(None, base, ["learner.l2=0.1"])
     with pytest.raises(
-        ConfigError, match=r"--set maps\.density=0\.9: density must be in \[0, 0\.6\]"
+        ConfigError, match=r"^--set maps\.density=0\.9: density must be in \[0, 0\.6\]"
     ):
         held_out_distribution(None, base, ["maps.density=0.9"])
 
