@@ -4,16 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from uavnav.cli.options import (
-    config_option,
-    episodes_option,
-    force_option,
-    progress_option,
-    resume_option,
-    seeds_option,
-    set_option,
-    workers_option,
-)
+from uavnav.cli import options
 from uavnav.compare import CompareConfig
 from uavnav.config.describe import field_default
 from uavnav.maps import load_map
@@ -21,10 +12,10 @@ from uavnav.maps import load_map
 
 def compare(
     map_spec: str = typer.Argument("paper", metavar="MAP", help="Preset name or map file."),
-    seeds: int | None = seeds_option(
+    seeds: int | None = options.seeds_option(
         len(field_default(CompareConfig, "seeds")), "shared by every learner"
     ),
-    episodes: int | None = episodes_option(field_default(CompareConfig, "episodes")),
+    episodes: int | None = options.episodes_option(field_default(CompareConfig, "episodes")),
     out: str = typer.Option("runs/compare", "--out", "-o", help="Run folder to write."),
     ablations: bool = typer.Option(
         False,
@@ -38,8 +29,8 @@ def compare(
         help="Comma-separated learners to compare "
         f"[default: {','.join(field_default(CompareConfig, 'variants'))}].",
     ),
-    config: str | None = config_option("CompareConfig"),
-    set_: list[str] = set_option(
+    config: str | None = options.config_option("CompareConfig"),
+    set_: list[str] = options.set_option(
         "CompareConfig",
         "learner.l2=0.5",
         ": learner.KEY for every learner, after its preset; proposed.learner.KEY for one",
@@ -49,10 +40,12 @@ def compare(
         "--generalist",
         help="A train-generalist folder: evaluate it on held-out maps and add it to the report.",
     ),
-    resume: bool = resume_option(),
-    force: bool = force_option("a compare run in --out (never a folder holding other files)"),
-    progress: bool = progress_option(),
-    workers: int | None = workers_option("learners"),
+    resume: bool = options.resume_option(),
+    force: bool = options.force_option(
+        "a compare run in --out (never a folder holding other files)"
+    ),
+    progress: bool = options.progress_option(),
+    workers: int | None = options.workers_option("learners"),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
     from uavnav.cli.options import given_run_size, resumable, workers_or_cores

@@ -7,15 +7,7 @@ from typing import Any
 
 import typer
 
-from uavnav.cli.options import (
-    config_option,
-    episodes_option,
-    force_option,
-    progress_option,
-    resume_option,
-    seeds_option,
-    set_option,
-)
+from uavnav.cli import options
 from uavnav.learn.generalist import GeneralistConfig
 
 #: The defaults the help shows (the config's own; the loader applies them).
@@ -30,8 +22,8 @@ def train_generalist(
         "-v",
         help=f"Learner preset [default: {_GENERALIST.train.variant}, or the --config value].",
     ),
-    seeds: int | None = seeds_option(len(_GENERALIST.train.seeds)),
-    episodes: int | None = episodes_option(_GENERALIST.train.episodes),
+    seeds: int | None = options.seeds_option(len(_GENERALIST.train.seeds)),
+    episodes: int | None = options.episodes_option(_GENERALIST.train.episodes),
     maps: int | None = typer.Option(
         None,
         "--maps",
@@ -39,15 +31,17 @@ def train_generalist(
         help="Random training maps in the bank "
         f"[default: {_GENERALIST.train_maps}, or the --config value].",
     ),
-    config: str | None = config_option("GeneralistConfig"),
-    set_: list[str] = set_option(
+    config: str | None = options.config_option("GeneralistConfig"),
+    set_: list[str] = options.set_option(
         "GeneralistConfig",
         "maps.density=0.3 --set train.learner.learning_rate=3e-4",
         "; learner values win over the variant's switches",
     ),
-    resume: bool = resume_option(),
-    force: bool = force_option("a generalist run in --out (never a folder holding other files)"),
-    progress: bool = progress_option(),
+    resume: bool = options.resume_option(),
+    force: bool = options.force_option(
+        "a generalist run in --out (never a folder holding other files)"
+    ),
+    progress: bool = options.progress_option(),
 ) -> None:
     """Train one learner on a bank of random maps with patch observations (local occupancy + goal
     vector), so that it can fly maps it has never seen.
@@ -118,7 +112,7 @@ def evaluate(
         "each learner's own; 'inf': the rule alone decides). Shows how much the learned Q "
         "decides.",
     ),
-    force: bool = force_option("an existing FILE.json and FILE.png"),
+    force: bool = options.force_option("an existing FILE.json and FILE.png"),
 ) -> None:
     """Greedy success, collision and timeout rates and steps relative to A* on maps never seen in
     training; writes FILE.json and FILE.png.

@@ -6,15 +6,7 @@ import json
 
 import typer
 
-from uavnav.cli.options import (
-    config_option,
-    episodes_option,
-    force_option,
-    progress_option,
-    resume_option,
-    seeds_option,
-    set_option,
-)
+from uavnav.cli import options
 from uavnav.config.describe import field_default
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps import load_map
@@ -33,16 +25,16 @@ def train(
         help="Learner preset, one of the variants listed below "
         f"[default: {field_default(TrainConfig, 'variant')}, or the --config value].",
     ),
-    seeds: int | None = seeds_option(len(field_default(TrainConfig, "seeds"))),
-    episodes: int | None = episodes_option(field_default(TrainConfig, "episodes")),
+    seeds: int | None = options.seeds_option(len(field_default(TrainConfig, "seeds"))),
+    episodes: int | None = options.episodes_option(field_default(TrainConfig, "episodes")),
     out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
-    config: str | None = config_option("TrainConfig"),
-    set_: list[str] = set_option(
+    config: str | None = options.config_option("TrainConfig"),
+    set_: list[str] = options.set_option(
         "TrainConfig", "learner.l2=1e-3", "; learner values win over the variant's switches"
     ),
-    resume: bool = resume_option(),
-    force: bool = force_option("a train run in --out (never a folder holding other files)"),
-    progress: bool = progress_option(),
+    resume: bool = options.resume_option(),
+    force: bool = options.force_option("a train run in --out (never a folder holding other files)"),
+    progress: bool = options.progress_option(),
 ) -> None:
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
     from uavnav.cli.options import given_run_size, resumable
