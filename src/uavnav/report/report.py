@@ -135,14 +135,7 @@ def improvement_table(summary: dict[str, Any]) -> list[str]:
         "|---|---|---|",
     ]
     for name, e in summary["proposed_vs"].items():
-        cells = []
-        for key in ("final_return", "flown_length_cells"):
-            p = e[key]
-            cells.append(
-                "n/a"
-                if p["value"] is None
-                else f"{p['value']:.2f} [{p['low']:.2f}, {p['high']:.2f}]"
-            )
+        cells = [format_estimate(e[key]) for key in ("final_return", "flown_length_cells")]
         lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
     return lines
 
