@@ -37,7 +37,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from uavnav.mdp.core import MOVES_JAX
+from uavnav.mdp.core import MOVES_JAX, in_grid
 
 #: Input channels of the convolution: obstacle, goal, outside the grid.
 CHANNELS = 3
@@ -241,20 +241,18 @@ def q_lookup(
     six small patches, not the whole map.
     """
     h = params.kernel.shape[0] // 2
-    shape = jnp.asarray(occupancy.shape, jnp.int32)
     target = position[None, :] + MOVES_JAX
-    inside = jnp.all((target >= 0) & (target < shape), axis=-1)
+    inside, t = in_grid(target, occupancy.shape)
     span = jnp.arange(-h, h + 1)
     offsets = jnp.stack(jnp.meshgrid(span, span, span, indexing="ij"), axis=-1).reshape(-1, 3)
     cells = target[:, None, :] + offsets[None, :, :]  # (6, k³, 3)
-    out_of_grid = ~jnp.all((cells >= 0) & (cells < shape), axis=-1)
-    c = jnp.clip(cells, 0, shape - 1)
+    cells_inside, c = in_grid(cells, occupancy.shape)
+    out_of_grid = ~cells_inside
     occupied = occupancy[c[..., 0], c[..., 1], c[..., 2]] & ~out_of_grid
     is_goal = jnp.all(cells == goal, axis=-1) & ~out_of_grid
     features = jnp.stack([occupied, is_goal, out_of_grid], axis=-1).astype(jnp.float32)
     kernel = params.kernel.reshape(-1, CHANNELS, 2)  # offsets in the order of ``offsets``
     reward, carry = _terms(params, jnp.einsum("nof,ofk->nk", features, kernel), spec)
-    t = jnp.clip(target, 0, shape - 1)
     v_next = value[t[:, 0], t[:, 1], t[:, 2]]
     here = value[position[0], position[1], position[2]]
     return jnp.where(inside, reward + spec.gamma * carry * v_next, _off_grid(params, here, spec))

@@ -125,7 +125,7 @@ def _compiled_rollouts(
             distance = goal_distances(cells, bank.goal[m])
             visits = None
             if visit_memory:
-                seen = jnp.clip(cells, 0, jnp.asarray(grid_shape) - 1)
+                _, seen = core.in_grid(cells, grid_shape)
                 visits = c.visits[seen[:, 0], seen[:, 1], seen[:, 2]]
             if learner is None:
                 q = jnp.zeros(6, jnp.float32)
