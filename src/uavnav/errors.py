@@ -6,6 +6,12 @@ without a traceback.
 """
 
 
+def error_detail(exc: BaseException) -> str:
+    """A library's exception as one line for a user error (its type's name when it says
+    nothing): the one way a reader quotes what went wrong underneath."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 class UavnavError(ValueError):
     """Base class of every error caused by user input (map, config, path, export)."""
 

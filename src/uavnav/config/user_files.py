@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from uavnav.errors import ConfigError, UavnavError
+from uavnav.errors import ConfigError, UavnavError, error_detail
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
@@ -76,7 +76,7 @@ def yaml_problem(exc: BaseException) -> str:
         return f"character {exc.position}: {exc.reason} (#x{char:04x})"
     if isinstance(exc, RecursionError):
         return "it is nested too deeply"
-    return " ".join(str(exc).split()) or type(exc).__name__
+    return error_detail(exc)
 
 
 def safe_load_unique(text: str, where: str, error: type[UavnavError] = ConfigError) -> Any:

@@ -16,11 +16,6 @@ from uavnav.config.user_files import read_text, safe_load_unique
 from uavnav.errors import MapError
 
 
-def error_detail(exc: BaseException) -> str:
-    """A library's exception as one line for a MapError (its type's name when it says nothing)."""
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
 def describe_bytes(head: bytes) -> str:
     """How the first bytes of a file that should be binary look, for an error message."""
     try:

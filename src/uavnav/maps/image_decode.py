@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from uavnav.errors import MapError
-from uavnav.maps.files import check_file, describe_bytes, error_detail
+from uavnav.errors import MapError, error_detail
+from uavnav.maps.files import check_file, describe_bytes
 
 #: File suffixes read as images (a folder of slices keeps only these).
 IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".bmp", ".gif", ".jpg", ".jpeg", ".tif", ".tiff")

@@ -27,9 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uavnav.errors import MapError
+from uavnav.errors import MapError, error_detail
 from uavnav.maps.checks import as_fraction, check_altitudes, check_size
-from uavnav.maps.files import error_detail
 from uavnav.maps.image_decode import IMAGE_SUFFIXES, image_frames, read_gray
 
 

@@ -28,9 +28,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from uavnav.errors import MapError, MapWarning
+from uavnav.errors import MapError, MapWarning, error_detail
 from uavnav.maps.extras import require
-from uavnav.maps.files import describe_bytes, error_detail, read_bytes
+from uavnav.maps.files import describe_bytes, read_bytes
 from uavnav.maps.grid import MetricGrid
 from uavnav.maps.ply import read_ply, triangulate
 from uavnav.maps.voxelize import VoxelConfig, VoxelFrame, describe_extent, finish, frame_for

@@ -59,17 +59,19 @@ def load_metric(
         vertices, triangles = read_ply(path)
         if by_suffix and triangles is not None:
             kind = "mesh"  # by suffix: a .ply with faces is a mesh
+        where = f"{METRIC_LABELS[kind]} {path}"
         if kind == "mesh":
             if triangles is None:
                 raise MapError(f"mesh file {path} has no faces ({len(vertices)} vertices)")
-            return voxelize_mesh(Mesh(vertices, triangles), cfg, f"mesh {path}"), kind
+            return voxelize_mesh(Mesh(vertices, triangles), cfg, where), kind
         finite = vertices[np.all(np.isfinite(vertices), axis=1)]
-        return voxelize_points(finite, cfg, f"point cloud {path}"), kind
+        return voxelize_points(finite, cfg, where), kind
+    where = f"{METRIC_LABELS[kind]} {path}"
     if kind == "pointcloud":
-        return voxelize_points(read_points(path), cfg, f"point cloud {path}"), kind
+        return voxelize_points(read_points(path), cfg, where), kind
     if kind == "mesh":
-        return voxelize_mesh(read_mesh(path), cfg, f"mesh {path}"), kind
-    return voxelize_leaves(read_octomap(path), cfg, f"OctoMap {path}"), kind
+        return voxelize_mesh(read_mesh(path), cfg, where), kind
+    return voxelize_leaves(read_octomap(path), cfg, where), kind
 
 
 def grid_from_metric(

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavnav.errors import MapError
+from uavnav.errors import MapError, error_detail
 from uavnav.maps.checks import check_size
 from uavnav.maps.files import describe_bytes, read_bytes
 
@@ -33,7 +33,7 @@ def read_npy_header(handle: object, where: str) -> tuple[tuple[int, ...], np.dty
     except MapError:
         raise
     except Exception as exc:  # numpy raises ValueError, EOFError, TypeError, SyntaxError...
-        raise MapError(f"{where} has no valid .npy header: {' '.join(str(exc).split())}") from None
+        raise MapError(f"{where} has no valid .npy header: {error_detail(exc)}") from None
     if not isinstance(shape, tuple) or any(not isinstance(s, int) or s < 0 for s in shape):
         raise MapError(f"{where} declares an invalid shape {shape!r}")
     return shape, dtype
@@ -85,7 +85,7 @@ def load_npy(path: str | Path) -> np.ndarray:
     except MapError:
         raise
     except Exception as exc:  # OSError, or numpy's ValueError for a corrupt file
-        raise MapError(f"{where} cannot be read: {' '.join(str(exc).split())}") from None
+        raise MapError(f"{where} cannot be read: {error_detail(exc)}") from None
     if arr.dtype == np.bool_:
         return arr
     bad = (arr != 0) & (arr != 1)

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from uavnav.errors import MapError
+from uavnav.errors import MapError, error_detail
 from uavnav.io import atomic_path
 from uavnav.maps.checks import check_size
-from uavnav.maps.files import describe_bytes, error_detail, read_bytes
+from uavnav.maps.files import describe_bytes, read_bytes
 from uavnav.maps.npy_format import dtype_name, read_npy_header
 
 #: Keys of the public ``.npz`` format, with what each must hold.

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from uavnav.errors import MapError
+from uavnav.errors import MapError, error_detail
 from uavnav.maps.extras import require
 from uavnav.maps.files import describe_bytes, read_bytes
 from uavnav.maps.grid import MetricGrid
@@ -122,7 +122,7 @@ def read_octomap(path: str | Path) -> OccupiedLeaves:
             else:
                 tree = tree.read(str(path))
         except Exception as exc:  # the binding's own checks
-            messages.append(" ".join(str(exc).split()) or type(exc).__name__)
+            messages.append(error_detail(exc))
             tree = None
         failed = tree is None or any("ERROR" in m for m in messages)
         if not failed:

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from uavnav.errors import MapError
+from uavnav.errors import MapError, error_detail
 from uavnav.maps.extras import require
-from uavnav.maps.files import describe_bytes, error_detail, read_bytes
+from uavnav.maps.files import describe_bytes, read_bytes
 
 #: Longest header read (bytes): real headers are a few hundred.
 MAX_HEADER_BYTES = 65536

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from uavnav.errors import MapError
+from uavnav.errors import MapError, error_detail
 from uavnav.maps.extras import require
-from uavnav.maps.files import check_file, describe_bytes, error_detail, read_bytes
+from uavnav.maps.files import check_file, describe_bytes, read_bytes
 from uavnav.maps.grid import MetricGrid
 from uavnav.maps.ply import read_ply
 from uavnav.maps.voxelize import VoxelConfig, describe_extent, finish, frame_for, point_cells
