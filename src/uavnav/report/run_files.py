@@ -59,8 +59,10 @@ def read_json(path: Path, what: str) -> Any:
         raise RunFolderError(f"{path} is not valid JSON ({what}): {exc}") from exc
 
 
-def read_yaml_mapping(path: Path, what: str) -> tuple[dict[str, Any], str]:
-    """A YAML mapping and its text; unreadable, corrupt or not a mapping → RunFolderError."""
+def read_run_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
+    """A YAML file uavnav wrote in a run folder, as a mapping and its text; unreadable, corrupt
+    or not a mapping → RunFolderError (the user files of maps and configs are read strictly by
+    :mod:`uavnav.config.user_files`)."""
     try:
         text = path.read_text()
         data = yaml.safe_load(text)

@@ -24,7 +24,7 @@ from uavnav.report.run_files import (
     read_metrics,
     read_references,
     read_rule_references,
-    read_yaml_mapping,
+    read_run_yaml,
     require_file,
 )
 from uavnav.report.run_records import LearnerRun, RunData
@@ -38,7 +38,7 @@ def _learner_episodes(folder: Path) -> int | None:
     path = folder / "config.yaml"
     if not path.is_file():
         return None
-    config, _ = read_yaml_mapping(path, "the learner's resolved config")
+    config, _ = read_run_yaml(path, "the learner's resolved config")
     episodes = config.get("episodes")
     if episodes is not None and not isinstance(episodes, int):
         raise RunFolderError(f"{path}: episodes must be an integer, got {episodes!r}")
@@ -114,7 +114,7 @@ def load_run(run_dir: str | Path) -> RunData:
     if not isinstance(manifest, dict):
         raise RunFolderError(f"{root / 'manifest.json'} must hold a JSON object (run manifest)")
     config_path = require_file(root / "config.yaml", "resolved config")
-    config, config_text = read_yaml_mapping(config_path, "resolved config")
+    config, config_text = read_run_yaml(config_path, "resolved config")
     map_path = require_file(root / "map.npz", "map saved by the compare run")
     try:
         grid = GridMap.load(map_path, name=(manifest.get("map") or {}).get("name"))
