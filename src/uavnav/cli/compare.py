@@ -29,7 +29,7 @@ def compare(
         help="Comma-separated learners to compare "
         f"[default: {','.join(field_default(CompareConfig, 'variants'))}].",
     ),
-    config: str | None = options.config_option("CompareConfig"),
+    config: str | None = options.config_option("CompareConfig", "compare"),
     set_: list[str] = options.set_option(
         "CompareConfig",
         "learner.l2=0.5",
@@ -48,11 +48,10 @@ def compare(
     workers: int | None = options.workers_option("learners"),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
-    from uavnav.cli.options import given_run_size, resumable, workers_or_cores
     from uavnav.compare import compare as run_compare
     from uavnav.config import load_config
 
-    given = given_run_size(seeds, episodes)
+    given = options.given_run_size(seeds, episodes)
     if variants is not None:
         given["variants"] = [v.strip() for v in variants.split(",") if v.strip()]
     if ablations:
@@ -60,7 +59,7 @@ def compare(
     # Defaults ← each learner's preset ← --config ← --set ← the flags given on this line.
     cfg = load_config(CompareConfig, config, set_, given)
     grid = load_map(map_spec)
-    with resumable(out):
+    with options.resumable(out):
         folder = run_compare(
             grid,
             cfg,
@@ -69,6 +68,6 @@ def compare(
             force=force,
             progress=progress,
             generalist=generalist,
-            workers=workers_or_cores(workers),
+            workers=options.workers_or_cores(workers),
         )
     typer.echo(f"wrote {folder}/report.md, {folder}/report.html, figures in {folder}/figures")

@@ -31,7 +31,7 @@ def train_generalist(
         help="Random training maps in the bank "
         f"[default: {_GENERALIST.train_maps}, or the --config value].",
     ),
-    config: str | None = options.config_option("GeneralistConfig"),
+    config: str | None = options.config_option("GeneralistConfig", "generalist"),
     set_: list[str] = options.set_option(
         "GeneralistConfig",
         "maps.density=0.3 --set train.learner.learning_rate=3e-4",
@@ -50,11 +50,10 @@ def train_generalist(
     `uavnav evaluate` use seeds from 1,000,000 on. Writes config.yaml, manifest.json
     (kind "generalist"), metrics.csv, tb/ and checkpoints/.
     """
-    from uavnav.cli.options import resumable
     from uavnav.learn.generalist import generalist_config, train_generalist
 
     cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, maps))
-    with resumable(out):
+    with options.resumable(out):
         folder = train_generalist(cfg, out, force=force, resume=resume, progress=progress)
     typer.echo(
         json.dumps(
@@ -68,9 +67,8 @@ def _train_fields(
 ) -> dict[str, Any]:
     """The config fields the user gave on the command line; omitted options keep the defaults
     of :class:`~uavnav.learn.generalist.GeneralistConfig` (or the values of ``--config``)."""
-    from uavnav.cli.options import given_run_size
 
-    train: dict[str, Any] = given_run_size(seeds, episodes)
+    train: dict[str, Any] = options.given_run_size(seeds, episodes)
     if variant is not None:
         train["variant"] = variant
     fields: dict[str, Any] = {"train": train}
@@ -89,12 +87,11 @@ def evaluate(
         "maps over the run's training maps (default: the training distribution, on unseen "
         "seeds).",
     ),
-    set_: list[str] = typer.Option(
-        [],
-        "--set",
-        help="Override a field of the random held-out maps, over the run's training maps and "
-        "the --maps YAML, e.g. --set 'maps.shape=[20,20,10]' --set 'maps.structures=[cup,lid]' "
-        "(repeatable; the fields: the maps block of `uavnav config generalist`).",
+    set_: list[str] = options.set_option(
+        "random held-out map",
+        "'maps.shape=[20,20,10]' --set 'maps.structures=[cup,lid]'",
+        ", over the run's training maps and the --maps YAML (the fields: the maps block of "
+        "`uavnav config generalist`)",
     ),
     count: int = typer.Option(
         100, "--count", "-n", help="Number of random held-out maps (map files: all of them)."

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from uavnav.cli.options import config_option, force_option, set_option
+from uavnav.cli import options
 from uavnav.config import load_config
 from uavnav.errors import ConfigError
 from uavnav.runs import open_run_folder
@@ -18,9 +18,9 @@ def fly(
         "astar", "--path", help="astar, anyangle, or an eval.json (flies every successful seed)."
     ),
     out: Path = typer.Option(..., "--out", help="Run folder for flight.json, figures, exports."),
-    config: Path | None = config_option("FlightConfig"),
-    overrides: list[str] = set_option("FlightConfig", "v_max=2 --set airframe=hummingbird"),
-    force: bool = force_option("the flight in --out (only a folder a flight wrote)"),
+    config: Path | None = options.config_option("FlightConfig", "flight"),
+    overrides: list[str] = options.set_option("FlightConfig", "v_max=2 --set airframe=hummingbird"),
+    force: bool = options.force_option("the flight in --out (only a folder a flight wrote)"),
     trials: int = typer.Option(
         0,
         "--trials",

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from uavnav.cli.options import force_option
+from uavnav.cli import options
 from uavnav.errors import MapError, MapWarning
 from uavnav.maps import load_map
 from uavnav.maps.extras import INSTALL
@@ -160,7 +160,7 @@ def show(
     ground: float | None = typer.Option(None, "--ground", help=GROUND_HELP),
     elev: float = typer.Option(28.0, help="Camera elevation (degrees)."),
     azim: float = typer.Option(-58.0, help="Camera azimuth (degrees)."),
-    force: bool = force_option("the file --out names"),
+    force: bool = options.force_option("the file --out names"),
 ) -> None:
     """Draw the map in 3D: obstacles semi-transparent, start green, goal red."""
     if out.suffix.lower() != ".png":
@@ -186,7 +186,7 @@ def convert(
     bounds: str | None = typer.Option(None, "--bounds", help=BOUNDS_HELP),
     inflate: float | None = typer.Option(None, "--inflate", help=INFLATE_HELP),
     ground: float | None = typer.Option(None, "--ground", help=GROUND_HELP),
-    force: bool = force_option("the file --out names"),
+    force: bool = options.force_option("the file --out names"),
 ) -> None:
     """Read any map source and write it in the public .npz format, cell size and origin kept."""
     if out.suffix.lower() != ".npz":

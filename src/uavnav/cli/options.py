@@ -1,4 +1,6 @@
-"""Flags and behaviour shared by the commands that train."""
+"""The flags every command spells alike (--config, --set, --seeds, --episodes, --resume,
+--force, --progress, --workers), each declared once, and what the training commands share
+behind them: the flags typed as the top config layer, and a run that can be interrupted."""
 
 from __future__ import annotations
 
@@ -14,15 +16,15 @@ from uavnav.errors import ConfigError, RunInterrupted
 from uavnav.workers import WorkerFailed, available_cores
 
 
-def config_option(record: str) -> typer.models.OptionInfo:
+def config_option(record: str, kind: str) -> typer.models.OptionInfo:
     """``--config FILE``: the YAML layer of :func:`~uavnav.config.load_config` (above the
     defaults and preset, below ``--set`` and the flags), the same flag in every command."""
     return typer.Option(
         None,
         "--config",
         "-c",
-        help=f"YAML file of {record} fields (`uavnav config` prints one); --set and the flags "
-        "given on the line win over it.",
+        help=f"YAML file of {record} fields (`uavnav config {kind}` prints one); --set and the "
+        "flags given on the line win over it.",
     )
 
 
@@ -60,9 +62,9 @@ def force_option(what: str) -> typer.models.OptionInfo:
     return typer.Option(False, "--force", help=f"Replace {what}.")
 
 
-def progress_option(default: bool = True) -> typer.models.OptionInfo:
-    """``--progress/--no-progress``: the tqdm bars on stderr."""
-    return typer.Option(default, "--progress/--no-progress", help="Show progress bars.")
+def progress_option(default: bool = True, what: str = "") -> typer.models.OptionInfo:
+    """``--progress/--no-progress``: the tqdm bars on stderr (``what``: which bars)."""
+    return typer.Option(default, "--progress/--no-progress", help=f"Show progress bars{what}.")
 
 
 def workers_option(what: str) -> typer.models.OptionInfo:

@@ -7,7 +7,7 @@ from enum import Enum
 
 import typer
 
-from uavnav.cli.options import config_option, set_option
+from uavnav.cli import options
 from uavnav.maps import load_map
 from uavnav.plan.anyangle import anyangle
 from uavnav.plan.astar import astar
@@ -36,18 +36,17 @@ def plan(
         help="Keep cells and segments this far from obstacles (cells) "
         f"[default: {_PLAN.clearance}].",
     ),
-    config: str | None = config_option("PlanConfig"),
-    overrides: list[str] = set_option("PlanConfig", "clearance=0.5"),
+    config: str | None = options.config_option("PlanConfig", "plan"),
+    overrides: list[str] = options.set_option("PlanConfig", "clearance=0.5"),
     as_json: bool = typer.Option(
         False, "--json", help='Print {"steps", "length", "waypoints"} as JSON.'
     ),
 ) -> None:
     """Plan a reference path from the map's start to its goal and print it."""
-    from uavnav.cli.options import given_flags
     from uavnav.config import load_config
 
     flags = {"planner": planner.value if planner else None, "clearance": clearance}
-    settings = load_config(PlanConfig, config, overrides, given_flags(flags))
+    settings = load_config(PlanConfig, config, overrides, options.given_flags(flags))
     grid = load_map(map_spec)
     run = astar if settings.planner == "astar" else anyangle
     result = run(grid, clearance=settings.clearance)

@@ -6,15 +6,15 @@ from pathlib import Path
 
 import typer
 
-from uavnav.cli.options import config_option, set_option
+from uavnav.cli import options
 from uavnav.config import load_config
 from uavnav.report import ReportConfig, build_report
 
 
 def report(
     run_dir: Path = typer.Argument(..., metavar="DIR", help="A finished `uavnav compare` folder."),
-    config: Path | None = config_option("ReportConfig"),
-    overrides: list[str] = set_option("ReportConfig", "smoothing_window=50"),
+    config: Path | None = options.config_option("ReportConfig", "report"),
+    overrides: list[str] = options.set_option("ReportConfig", "smoothing_window=50"),
 ) -> None:
     """Rebuild figures/, animation.gif, viewer.html, summary.json and report.md/.html."""
     settings = load_config(ReportConfig, config, overrides)

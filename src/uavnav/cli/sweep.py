@@ -6,13 +6,15 @@ import json
 
 import typer
 
-from uavnav.cli.options import force_option, progress_option, set_option, workers_option
+from uavnav.cli import options
 
 
 def sweep(
     config: str = typer.Argument(..., metavar="CONFIG.yaml", help="Sweep YAML (see below)."),
     out: str = typer.Option(..., "--out", "-o", help="Sweep folder (rerun the command to resume)."),
-    set_: list[str] = set_option("TrainConfig", "learner.buffer_size=4096", ", for every cell"),
+    set_: list[str] = options.set_option(
+        "TrainConfig", "learner.buffer_size=4096", ", for every cell"
+    ),
     backend: str = typer.Option(
         "local",
         "--backend",
@@ -22,9 +24,9 @@ def sweep(
     address: str | None = typer.Option(
         None, "--address", help="Ray cluster address (--backend ray; default: a local Ray)."
     ),
-    force: bool = force_option("the sweep in --out (never a folder holding other files)"),
-    progress: bool = progress_option(default=False),
-    workers: int | None = workers_option("cells (--backend local)"),
+    force: bool = options.force_option("the sweep in --out (never a folder holding other files)"),
+    progress: bool = options.progress_option(default=False, what=": one per cell, or one for all"),
+    workers: int | None = options.workers_option("cells (--backend local)"),
 ) -> None:
     """Train every (variant, map, hyperparameter) cell for all seeds and write DIR/results.csv
     and DIR/results.png.
@@ -33,14 +35,13 @@ def sweep(
     {learner.learning_rate: [...], ...}, episodes: N, set: [key=value, ...]. Finished cells
     (with eval.json) are skipped, so rerunning resumes.
     """
-    from uavnav.cli.options import resumable, workers_or_cores
     from uavnav.errors import ConfigError
     from uavnav.sweep import load_sweep, run_sweep
 
     if workers is not None and backend != "local":
         raise ConfigError("--workers only applies to --backend local (Ray places its own trials)")
     cfg = load_sweep(config, set_)
-    with resumable(out, rerun=True):
+    with options.resumable(out, rerun=True):
         rows = run_sweep(
             cfg,
             out,
@@ -48,7 +49,7 @@ def sweep(
             address=address,
             force=force,
             progress=progress,
-            workers=workers_or_cores(workers) if backend == "local" else 1,
+            workers=options.workers_or_cores(workers) if backend == "local" else 1,
         )
     cells = len({r["cell"] for r in rows})
     greedy = sum(r["greedy_success"] for r in rows) / len(rows)

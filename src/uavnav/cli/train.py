@@ -28,7 +28,7 @@ def train(
     seeds: int | None = options.seeds_option(len(field_default(TrainConfig, "seeds"))),
     episodes: int | None = options.episodes_option(field_default(TrainConfig, "episodes")),
     out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
-    config: str | None = options.config_option("TrainConfig"),
+    config: str | None = options.config_option("TrainConfig", "train"),
     set_: list[str] = options.set_option(
         "TrainConfig", "learner.l2=1e-3", "; learner values win over the variant's switches"
     ),
@@ -37,13 +37,12 @@ def train(
     progress: bool = options.progress_option(),
 ) -> None:
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
-    from uavnav.cli.options import given_run_size, resumable
     from uavnav.train_run import train_run
 
     # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line.
-    cfg = train_config(variant, config, set_, **given_run_size(seeds, episodes))
+    cfg = train_config(variant, config, set_, **options.given_run_size(seeds, episodes))
     grid = load_map(map_spec)
-    with resumable(out):
+    with options.resumable(out):
         result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)
     summary = {
         "variant": cfg.variant,

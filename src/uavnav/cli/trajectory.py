@@ -9,7 +9,7 @@ from typing import Any
 
 import typer
 
-from uavnav.cli.options import config_option, force_option, set_option
+from uavnav.cli import options
 from uavnav.errors import TrajectoryError
 from uavnav.export.crazyswarm import MAX_DEGREE, MAX_PIECES, write_crazyswarm_csv
 from uavnav.export.csv import write_trajectory_csv
@@ -33,8 +33,10 @@ class YawMode(str, Enum):
 def trajectory(
     waypoints_file: Path = typer.Argument(..., metavar="WAYPOINTS", help="x,y,z CSV or JSON."),
     out: Path = typer.Option(..., "--out", help="Folder for the exports."),
-    config: Path | None = config_option("FlightConfig (the timing and export ones apply)"),
-    overrides: list[str] = set_option("FlightConfig", "export_origin.altitude_m=500"),
+    config: Path | None = options.config_option("FlightConfig", "flight"),
+    overrides: list[str] = options.set_option(
+        "FlightConfig", "export_origin.altitude_m=500", "; its timing and export fields apply here"
+    ),
     v_max: float | None = typer.Option(
         None,
         "--v-max",
@@ -72,7 +74,7 @@ def trajectory(
         help="Ellipsoidal height of the origin (m) "
         f"[default: {_FLIGHT.export_origin.altitude_m}, export_origin.altitude_m].",
     ),
-    force: bool = force_option("existing export files in --out"),
+    force: bool = options.force_option("existing export files in --out"),
 ) -> None:
     """Solve a minimum-snap trajectory through WAYPOINTS and write trajectory.csv,
     crazyswarm.csv, mission.waypoints and mission.plan into --out (x east, y north, z up).
@@ -80,12 +82,11 @@ def trajectory(
     Timing, sampling rate and geographic origin are those of `uavnav fly` (FlightConfig: see
     `uavnav config flight`): defaults ← --config ← --set ← the flags given.
     """
-    from uavnav.cli.options import given_flags
     from uavnav.config import load_config
 
     given: dict[str, Any] = {"v_max": v_max, "a_max": a_max, "export_rate_hz": rate}
     given["export_origin"] = {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": alt}
-    settings = load_config(FlightConfig, config, overrides, given_flags(given))
+    settings = load_config(FlightConfig, config, overrides, options.given_flags(given))
     origin = settings.export_origin
     from uavnav.runs import refuse_overwrite
 
