@@ -206,14 +206,16 @@ def evaluate_checkpoint(
 
     ``map_spec``: map files — a folder, a glob, or one file (anything ``load_map`` reads; then
     ``count`` is the number of files) — or a RandomMapConfig YAML over the run's training map
-    config, with ``map_overrides`` (``maps.KEY=VALUE``, as ``--set``) on top, of which ``count``
-    maps on held-out seeds are drawn (None and no overrides: the training distribution itself).
-    Rows (``policies``): A* (ratio 1 by definition); the
-    run's policy, plain and (when it uses the tie-break) with the per-episode visit memory, and
-    both again at δ = 0, the network alone; the same for ``baseline``, another run's policy on
-    the same maps; and the two references without learning, the rule alone (δ = ∞) without and
-    with the memory. ``delta`` overrides every tie-break learner's δ (``inf``: only the rule
-    decides), to show how much the learned Q decides.
+    config (or a RandomMapConfig itself, in its place), with ``map_overrides``
+    (``maps.KEY=VALUE``, as ``--set``) on top, of which ``count`` maps on held-out seeds are
+    drawn (None and no overrides: the training distribution itself).
+
+    Rows (``policies``): A* (ratio 1 by definition); the run's policy, plain and (when it uses
+    the tie-break) with the per-episode visit memory, and both again at δ = 0, the network
+    alone; the same for ``baseline``, another run's policy on the same maps; and the two
+    references without learning, the rule alone (δ = ∞) without and with the memory.
+    ``delta`` overrides every tie-break learner's δ (``inf``: only the rule decides), to show
+    how much the learned Q decides.
     """
     check_delta(delta)
     run = Path(run_dir)
@@ -228,12 +230,10 @@ def evaluate_checkpoint(
             "applies only to a distribution of random maps"
         )
     maps_cfg = None
-    if files is None:
-        maps_cfg = (
-            map_spec
-            if isinstance(map_spec, RandomMapConfig)
-            else held_out_distribution(map_spec, train_maps, map_overrides)
-        )
+    if files is None:  # a RandomMapConfig given stands in for the training maps
+        base = map_spec if isinstance(map_spec, RandomMapConfig) else train_maps
+        spec = map_spec if isinstance(map_spec, str) else None
+        maps_cfg = held_out_distribution(spec, base, map_overrides)
     policies = [load_policy(run)]  # before the maps: an unfinished run is refused at once
     if baseline is not None:
         policies.append(load_policy(baseline))

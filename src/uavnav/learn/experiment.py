@@ -195,9 +195,11 @@ def run_chunks(
     Returns the final state, the seconds spent and the environment steps taken.
     """
     config = trainer.config
-    state = trainer.init(seed_keys(config.seeds))
-    if resume and ckpt is not None and ckpt.is_file():
-        state = load_state(ckpt, state)
+    keys = seed_keys(config.seeds)
+    if resume and ckpt is not None and ckpt.is_file():  # the init's shapes only, not its work
+        state = load_state(ckpt, jax.eval_shape(trainer.init, keys))
+    else:
+        state = trainer.init(keys)
     done = int(np.min(np.asarray(state.episode)))
     start = time.perf_counter()
     steps_before = int(np.sum(np.asarray(state.total_steps)))
