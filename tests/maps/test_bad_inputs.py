@@ -269,6 +269,16 @@ def test_size_cap_message_states_cells_cap_and_memory_consistently():
     assert "0.6 GiB" not in text
 
 
+def test_size_cap_of_an_absurd_shape_is_a_map_error_not_an_overflow():
+    """Found by the spec fuzz: a cell size of 2e-303 m gives shapes of ~10^300 cells a side,
+    whose memory as a float overflows; the message gives such numbers as powers of ten."""
+    with pytest.raises(MapError) as info:
+        check_size((10**300, 10**300, 10**300))
+    text = str(info.value)
+    assert "shape (~10^300, ~10^300, ~10^300) has ~10^900 cells" in text
+    assert "would need about ~10^8" in text and len(text) < 400
+
+
 # -- defect 7: images ------------------------------------------------------------------------------
 def _png_bytes(pixels: np.ndarray, fmt: str = "PNG", **kwargs) -> bytes:
     buffer = io.BytesIO()

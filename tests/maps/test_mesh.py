@@ -124,6 +124,12 @@ def test_bad_meshes_name_the_file(tmp_path):
     (tmp_path / "f.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
     with pytest.raises(MapError, match=r"f\.obj: a face refers to vertices \[0, 1, 8\].* 3 vert"):
         load_map(tmp_path / "f.obj", **ENDS)
+    # the last vertex cut short: found by the cut-file fuzz (an IndexError before)
+    (tmp_path / "t.stl").write_text(
+        "solid t\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1"
+    )
+    with pytest.raises(MapError, match=r"t\.stl: 3 'vertex' lines, expected 3 per facet"):
+        load_map(tmp_path / "t.stl", **ENDS)
     (tmp_path / "j.stl").write_bytes(b"\x01\x02junk")
     with pytest.raises(MapError, match=r"j\.stl is neither ASCII STL"):
         load_map(tmp_path / "j.stl", **ENDS)

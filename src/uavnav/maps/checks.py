@@ -75,6 +75,14 @@ def as_origin(value: object) -> tuple[float, float, float]:
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
+def _count(n: int, grouped: bool = True) -> str:
+    """An integer for a message (thousands separated when ``grouped``), or its power of ten
+    when it is absurd."""
+    if n >= 10**15:
+        return f"~10^{len(str(n)) - 1}"
+    return f"{n:,}" if grouped else str(n)
+
+
 def check_size(shape: tuple[int, ...], what: str = "grid") -> None:
     """Refuse a grid too large for memory before allocating it."""
     if len(shape) != 3 or any(int(s) < 1 for s in shape):
@@ -83,11 +91,18 @@ def check_size(shape: tuple[int, ...], what: str = "grid") -> None:
         )
     cells = math.prod(int(s) for s in shape)
     if cells > MAX_CELLS:
+        # Exact while a float holds it; an absurd shape (a cell size of 1e-300 m) says 10^N.
+        gib = (
+            f"{cells * BYTES_PER_CELL / 2**30:,.1f}"
+            if cells < 10**200
+            else _count(cells * int(BYTES_PER_CELL) // 2**30)
+        )
+        sizes = ", ".join(_count(int(s), grouped=False) for s in shape)
         raise MapError(
-            f"{what} of shape {tuple(int(s) for s in shape)} has {cells:,} cells, more than the "
+            f"{what} of shape ({sizes}) has {_count(cells)} cells, more than the "
             f"cap of {MAX_CELLS:,}: training keeps per-cell tables budgeted at "
             f"{MEMORY_BUDGET_GIB} GiB for {MAX_CELLS:,} cells ({BYTES_PER_CELL / 1024:.1f} KiB a "
-            f"cell), so this grid would need about {cells * BYTES_PER_CELL / 2**30:,.1f} GiB; "
+            f"cell), so this grid would need about {gib} GiB; "
             "downsample it"
         )
 

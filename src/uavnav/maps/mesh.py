@@ -79,7 +79,7 @@ def read_stl(path: Path) -> Mesh:
         )
     tokens = np.array(raw.split())
     at = np.flatnonzero(np.char.lower(tokens) == b"vertex")
-    if len(at) % 3 or np.any(at + 3 >= len(tokens) + 1):
+    if len(at) % 3 or np.any(at + 3 >= len(tokens)):  # each vertex needs 3 numbers after it
         raise MapError(f"{where}: {len(at)} 'vertex' lines, expected 3 per facet (truncated?)")
     corners = _floats(list(tokens[(at[:, None] + np.arange(1, 4)).ravel()]), where).reshape(-1, 3)
     return Mesh(corners, np.arange(len(corners)).reshape(-1, 3))
