@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import struct
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
 
@@ -38,6 +39,11 @@ from uavnav.maps.voxelize import VoxelConfig, VoxelFrame, describe_extent, finis
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb")
 #: (triangle, cell column) pairs, or face samples, handled at a time (bounds the memory).
 CHUNK = 2_000_000
+#: Face samples a mesh may need (every half cell over each face; ~3 s of work): a face is
+#: sampled on a lattice of its longest edge, so a long sliver (a corrupt vertex far out along
+#: an elongated grid) would cost steps² samples. Within the cell cap only grids far longer
+#: than wide can hold faces this long.
+MAX_SURFACE_SAMPLES = 200_000_000
 #: A sample closer than this (in cells) to a cell face does not mark a closed mesh's cell.
 BOUNDARY_CELLS = 1e-6
 
@@ -178,24 +184,17 @@ def is_closed(mesh: Mesh) -> bool:
     return bool(len(counts)) and bool(np.all(counts % 2 == 0))
 
 
-def _chunks(sizes: np.ndarray) -> list[slice]:
-    """Consecutive ranges of items whose ``sizes`` add up to about :data:`CHUNK` each."""
-    ends = np.cumsum(sizes)
-    out, start = [], 0
-    while start < len(sizes):
-        base = ends[start - 1] if start else 0
-        stop = int(np.searchsorted(ends, base + CHUNK, side="right"))
-        stop = max(stop, start + 1)
-        out.append(slice(start, stop))
-        start = stop
-    return out
-
-
-def _expand(count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For items with ``count`` sub-items each: (item of each sub-item, its index 0..count−1)."""
-    item = np.repeat(np.arange(len(count)), count)
-    offsets = np.cumsum(count) - count
-    return item, np.arange(int(count.sum())) - offsets[item]
+def _sub_items(count: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """For items with ``count`` sub-items each, :data:`CHUNK` sub-items at a time: (the item of
+    each, its index 0..count−1 within it). Memory stays bounded even when one item (a long
+    sliver triangle of a corrupt mesh) has far more sub-items than CHUNK."""
+    ends = np.cumsum(count)
+    starts = ends - count
+    total = int(ends[-1]) if len(ends) else 0
+    for first in range(0, total, CHUNK):
+        index = np.arange(first, min(first + CHUNK, total))
+        item = np.searchsorted(ends, index, side="right")
+        yield item, index - starts[item]
 
 
 def inside_cells(mesh: Mesh, frame: VoxelFrame) -> np.ndarray:
@@ -214,18 +213,14 @@ def inside_cells(mesh: Mesh, frame: VoxelFrame) -> np.ndarray:
     span = np.maximum(hi - lo + 1, 0)
     count = np.where(area != 0, span[:, 0] * span[:, 1], 0)
     hits: list[np.ndarray] = []
-    for part in _chunks(count):
-        t, local = _expand(count[part])
-        if len(t) == 0:
-            continue
-        t_all = t + part.start
+    for t_all, local in _sub_items(count):
         width = span[t_all, 1]
         i = lo[t_all, 0] + local // width
         j = lo[t_all, 1] + local % width
         q = np.column_stack([origin[0] + (i + 0.5) * size[0], origin[1] + (j + 0.5) * size[1]])
         tri = xy[t_all]
         sign = np.sign(area[t_all])
-        inside = np.ones(len(t), dtype=bool)
+        inside = np.ones(len(t_all), dtype=bool)
         edge = []
         for a, b in ((0, 1), (1, 2), (2, 0)):
             pa, pb = tri[:, a], tri[:, b]
@@ -256,6 +251,26 @@ def inside_cells(mesh: Mesh, frame: VoxelFrame) -> np.ndarray:
     return (np.cumsum(crossings, axis=2) % 2).astype(bool)
 
 
+def _face_steps(mesh: Mesh, frame: VoxelFrame) -> np.ndarray:
+    """float (T,): lattice steps along each face's longest edge, one every half cell."""
+    corners = mesh.vertices[mesh.triangles]
+    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
+    return np.maximum(1.0, np.ceil(longest / (min(frame.cell_size) / 2)))
+
+
+def check_surface_samples(mesh: Mesh, frame: VoxelFrame, where: str) -> None:
+    """Refuse, before any work, a mesh whose faces need more than MAX_SURFACE_SAMPLES."""
+    steps = _face_steps(mesh, frame)
+    total = float(np.sum((steps + 1) * (steps + 2) / 2))
+    if not total <= MAX_SURFACE_SAMPLES:
+        longest = float(np.max(steps)) / 2
+        raise MapError(
+            f"{where}: a face is {longest:,.0f} cells long, so sampling its surface every half "
+            f"cell takes {total:.3g} samples (more than {MAX_SURFACE_SAMPLES:,}); use a larger "
+            "cell_size, bounds that leave out the far vertices, or a mesh of smaller faces"
+        )
+
+
 def surface_cells(mesh: Mesh, frame: VoxelFrame, *, strict: bool) -> np.ndarray:
     """bool (padded shape): cells holding a sample of a face (samples every half cell);
     ``strict``: only samples away from every cell face count."""
@@ -263,12 +278,9 @@ def surface_cells(mesh: Mesh, frame: VoxelFrame, *, strict: bool) -> np.ndarray:
     origin, size = frame.padded_origin, np.asarray(frame.cell_size)
     occ = np.zeros(frame.padded_shape, dtype=bool)
     corners = mesh.vertices[mesh.triangles]
-    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
-    steps = np.maximum(1, np.ceil(longest / (size.min() / 2))).astype(np.int64)
+    steps = _face_steps(mesh, frame).astype(np.int64)
     count = (steps + 1) * (steps + 2) // 2
-    for part in _chunks(count):
-        t, local = _expand(count[part])
-        t_all = t + part.start
+    for t_all, local in _sub_items(count):
         n = steps[t_all]
         row = np.floor((np.sqrt(8 * local + 1) - 1) / 2).astype(np.int64)
         row -= (row * (row + 1) // 2 > local).astype(np.int64)  # guard against sqrt rounding
@@ -304,6 +316,7 @@ def voxelize_mesh(mesh: Mesh, cfg: VoxelConfig, where: str) -> MetricGrid:
             )
         box_lo[2] = max(lo[2], cfg.ground)
     frame = frame_for(box_lo, hi, cfg, where, points=False)
+    check_surface_samples(mesh, frame, where)
     closed = is_closed(mesh)
     if closed:
         occ = inside_cells(mesh, frame) | surface_cells(mesh, frame, strict=True)
