@@ -60,6 +60,26 @@ def test_las_and_laz_give_the_same_grid(tmp_path, suffix):
     assert np.array_equal(grid.occupancy, expected())
 
 
+@pytest.mark.parametrize("version", ["1.2", "1.4"])
+def test_a_las_header_declaring_billions_of_records_is_refused_at_once(tmp_path, version):
+    """Found by the cut-file fuzz: laspy reads every record a header declares, past the end of
+    the file, so a corrupt count of 3 billion ran for hours; the count is checked first."""
+    import struct
+
+    laspy = pytest.importorskip("laspy")
+    header = laspy.LasHeader(point_format=3 if version == "1.2" else 6, version=version)
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = [0.5], [0.5], [0.5]
+    path = tmp_path / "c.las"
+    las.write(str(path))
+    raw = bytearray(path.read_bytes())
+    at, kind = (100, "variable-length") if version == "1.2" else (243, "extended variable-length")
+    struct.pack_into("<I", raw, at, 3_238_002_688)
+    path.write_bytes(bytes(raw))
+    with pytest.raises(MapError, match=rf"declares 3,238,002,688 {kind} records, more than its"):
+        load_map(path, **ENDS, voxels=AREA_CFG)
+
+
 def test_default_bounds_are_the_clouds_bounding_box(tmp_path):
     points = box_surface_points()
     grid = load_map(write_pcd(tmp_path / "c.pcd", points), start=(0, 0, 4), goal=(1, 0, 4),

@@ -9,6 +9,7 @@ dropped. Cell size, bounds, ground and inflation follow :mod:`uavnav.maps.voxeli
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -117,6 +118,32 @@ def read_pcd(path: str | Path) -> np.ndarray:
 
 
 # -- LAS / LAZ -----------------------------------------------------------------------------------
+#: Bytes of a LAS variable-length record's header, and of an extended one's (LAS 1.4).
+LAS_VLR_BYTES, LAS_EVLR_BYTES = 54, 60
+
+
+def _check_las_records(path: Path, where: str) -> None:
+    """Refuse a header that declares more (extended) variable-length records than the file can
+    hold: laspy reads as many as it declares, past the end of the file one empty read at a
+    time, so a corrupt count of 3 billion would run for hours."""
+    size = path.stat().st_size
+    with path.open("rb") as handle:
+        head = handle.read(247)
+    if len(head) < 104 or head[:4] != b"LASF":
+        return  # not LAS enough to say more than laspy will
+    counts = [("variable-length", struct.unpack_from("<I", head, 100)[0], LAS_VLR_BYTES)]
+    if tuple(head[24:26]) >= (1, 4) and len(head) >= 247:
+        counts.append(
+            ("extended variable-length", struct.unpack_from("<I", head, 243)[0], LAS_EVLR_BYTES)
+        )
+    for kind, n, each in counts:
+        if n * each > size:
+            raise MapError(
+                f"{where} declares {n:,} {kind} records, more than its {size:,} bytes can hold "
+                "(truncated, or a corrupt header)"
+            )
+
+
 def read_las(path: str | Path) -> np.ndarray:
     """The scaled x, y, z of a ``.las``/``.laz`` file, (N, 3) float64, read in chunks."""
     path = Path(path)
@@ -124,6 +151,7 @@ def read_las(path: str | Path) -> np.ndarray:
     where = f"LAS file {path}"
     check_file(path, where)
     laspy = require("laspy", suffix)
+    _check_las_records(path, where)
     chunks = []
     try:
         with laspy.open(str(path)) as reader:
