@@ -141,6 +141,14 @@ def test_bad_meshes_name_the_file(tmp_path):
         load_map(path, **ENDS, voxels=VoxelConfig(ground=5.0))
 
 
+def test_a_sliver_face_along_an_elongated_grid_is_refused_before_any_work(tmp_path):
+    """Found by the cut-file fuzz (an out-of-memory kill): one corrupt vertex 20 km out makes a
+    20 000 × 2 × 1 grid, within the cell cap, whose one face needs 8·10^8 surface samples."""
+    (tmp_path / "s.obj").write_text("v 0 0 0\nv 20000 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(MapError, match=r"s\.obj: a face is 20,000 cells long, .* samples \(more"):
+        load_map(tmp_path / "s.obj", start=(0, 0, 0), goal=(1, 0, 0))
+
+
 def test_a_ply_without_faces_is_a_cloud_and_one_with_faces_a_mesh(tmp_path):
     pytest.importorskip("plyfile")
     vertices, triangles = box_mesh(BOXES)
