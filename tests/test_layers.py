@@ -35,6 +35,7 @@ LAYERS: dict[str, int] = {
     # jobs: one run folder each, joining the layers below
     "train_run": 10,
     "compare": 10,
+    "compare_unknown": 10,
     "sweep": 10,
     "sweep_ray": 10,
     "generalisation": 10,

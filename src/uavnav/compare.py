@@ -32,8 +32,10 @@ from uavnav.learn.config import (
     TrainConfig,
 )
 from uavnav.maps.grid import GridMap
+from uavnav.mdp.belief import BeliefConfig
 from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
+from uavnav.mdp.sensor import SensorConfig
 from uavnav.runs import open_run_folder
 from uavnav.workers import Job, check_workers, run_jobs
 
@@ -63,7 +65,13 @@ class CompareConfig:
     mdp: MDPConfig = field(default_factory=MDPConfig)
     """Rewards and rules of the grid world."""
     observation: ObservationConfig = field(default_factory=ObservationConfig)
-    """State encoding seen by the network."""
+    """State encoding seen by the network (belief_patch or belief_grid with a sensor)."""
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    """The range sensor of every learner: "none" (default) gives them the whole map; "lidar" or
+    "depth" makes the map unknown, and the report adds every learner and the navigators that do
+    not learn flown through it (navigate/NAME.json, :mod:`uavnav.compare_unknown`)."""
+    belief: BeliefConfig = field(default_factory=BeliefConfig)
+    """OctoMap's sensor model of the belief map (with a sensor only)."""
     learner: dict[str, Any] = field(default_factory=dict)
     """LearnerConfig fields (see `uavnav config train`) given to every learner, over its
     variant's switches: --set learner.l2=0.5 trains every learner with λ = 0.5."""
@@ -129,7 +137,15 @@ class CompareConfig:
             try:
                 self.train_config(variant)
             except ConfigError as exc:
-                raise ConfigError(f"{variant}: {exc}") from None
+                raise ConfigError(f"{variant}: {exc}{self._sensing_hint(variant)}") from None
+
+    def _sensing_hint(self, variant: str) -> str:
+        """How to compare without the planner when a sensor refuses it."""
+        if self.sensor.kind == "none" or VARIANTS[variant].get("network") != "planner":
+            return ""
+        others = [v for v in self.variants if VARIANTS[v].get("network") != "planner"]
+        swap = [*others, f"{variant}-no-planner"] if f"{variant}-no-planner" in VARIANTS else others
+        return f"; compare without it: --variants {','.join(swap)}"
 
     def _refuse_shadowed(self) -> None:
         """A per-learner block that gives every field (as a run's config.yaml records it) lies
@@ -173,6 +189,8 @@ class CompareConfig:
                 "checkpoint_every": self.checkpoint_every,
                 "mdp": self.mdp,
                 "observation": self.observation,
+                "sensor": self.sensor,
+                "belief": self.belief,
                 "learner": {**self.learner, **own},
             },
         )
@@ -372,6 +390,11 @@ def compare(
     for variant in config.learners():  # refuse an oversized learner before the folder opens
         cfg = config.train_config(variant)
         check_training_memory(cfg, network_input_size(cfg, grid.shape), grid_shape=grid.shape)
+    if config.sensor.kind != "none":
+        from uavnav.compare_unknown import navigate_config
+        from uavnav.navigate import check_fits
+
+        check_fits(grid, navigate_config(config))
     if generalist is not None:
         from uavnav.learn.policy import load_policy
 
@@ -404,6 +427,10 @@ def compare(
                 grid, config.train_config(variant), folder, progress=progress
             )
         write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
+    if config.sensor.kind != "none":
+        from uavnav.compare_unknown import navigate_rows
+
+        navigate_rows(grid, config, out)
     if generalist is not None:
         from uavnav.generalisation import evaluate_checkpoint, write_evaluation
 

@@ -238,6 +238,32 @@ class World:
         )
 
 
+def run_episodes(grid: GridMap, navigator: Navigator, cfg: NavigateConfig) -> list[Episode]:
+    """One episode of ``navigator`` per seed of ``cfg``, in memory (nothing written)."""
+    oracle_steps = astar(grid).steps
+    world = World(grid, cfg)
+    return [world.run(navigator, seed, oracle_steps, None)[0] for seed in cfg.seeds]
+
+
+def flown_corridor(grid: GridMap, path: list[list[int]]) -> GridMap:
+    """The map a navigated path is flown in after the fact: the cells the drone passed through
+    free, every other cell blocked. Smoothing and the clearance check then keep the flight to
+    the way the drone went (its dead ends and turns back included), never a shortcut through
+    space it learned of only later or never saw; the true map judges the flight as well."""
+    free = np.zeros(grid.shape, bool)
+    cells = np.asarray(path).reshape(-1, 3)
+    free[tuple(cells.T)] = True
+    free[grid.start] = free[grid.goal] = True
+    return GridMap(
+        ~free,
+        start=grid.start,
+        goal=grid.goal,
+        cell_size=grid.cell_size,
+        origin=grid.origin,
+        name=f"{grid.name}, the cells flown through",
+    )
+
+
 def sensor_record(cfg: NavigateConfig, grid: GridMap) -> dict[str, Any]:
     """The resolved sensor as ``navigate.json`` records it (with its beam count)."""
     record = to_dict(cfg.sensor)

@@ -3,23 +3,36 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
 from uavnav.cli import options
 from uavnav.config import load_config
 from uavnav.errors import ConfigError
+from uavnav.plan.navigators import REFERENCE_NAMES
 from uavnav.runs import check_run_folder, open_run_folder
 
 
 def fly(
     map_spec: str = typer.Argument(..., metavar="MAP", help="Preset name or map file."),
     path: str = typer.Option(
-        "astar", "--path", help="astar, anyangle, or an eval.json (flies every successful seed)."
+        "astar",
+        "--path",
+        help="astar, anyangle, an eval.json (flies every successful seed), or a navigator of "
+        f"`uavnav navigate` ({', '.join(REFERENCE_NAMES)}, or a run folder trained with a "
+        "sensor): the path it takes through a map it has never seen, one episode per --seeds, "
+        "its sensor set with --set sensor.KEY=V (a lidar by default).",
     ),
     out: Path = typer.Option(..., "--out", help="Run folder for flight.json, figures, exports."),
     config: Path | None = options.config_option("FlightConfig", "flight"),
-    overrides: list[str] = options.set_option("FlightConfig", "v_max=2 --set airframe=hummingbird"),
+    overrides: list[str] = options.set_option(
+        "FlightConfig",
+        "v_max=2 --set airframe=hummingbird",
+        "; with a navigator --path also sensor.KEY=V, belief.KEY=V and mdp.KEY=V (the fields "
+        "of `uavnav config navigate`)",
+    ),
+    seeds: int | None = options.seeds_option(1, "for a navigator --path: one episode each"),
     force: bool = options.force_option("the flight in --out (only a folder a flight wrote)"),
     trials: int = typer.Option(
         0,
@@ -32,12 +45,20 @@ def fly(
     """Prune, smooth (minimum snap), check and fly a path; write DIR/flight.json, figures and
     exports."""
     from uavnav.config.convert import to_dict
-    from uavnav.flight.mission import FlightConfig, monte_carlo
+    from uavnav.flight.mission import FlightConfig, monte_carlo, safety_numbers
     from uavnav.flight.mission import fly as fly_one
     from uavnav.flight_folder import paths_from_eval, write_flight_folder
     from uavnav.maps import load_map
 
-    settings = load_config(FlightConfig, config, overrides)
+    navigating = [item for item in overrides if item.strip().startswith(NAVIGATE_SECTIONS)]
+    settings = load_config(FlightConfig, config, [o for o in overrides if o not in navigating])
+    navigated = path in REFERENCE_NAMES or Path(path).is_dir()
+    if (navigating or seeds is not None) and not navigated:
+        given = "--seeds" if not navigating else f"--set {navigating[0]}"
+        raise ConfigError(
+            f"{given} applies to a path navigated through a sensor (--path "
+            f"{' | '.join(REFERENCE_NAMES)} | RUN_FOLDER), not to --path {path}"
+        )
     # Every refusal before the work, and the folder opened only after it: a flight refused on
     # the way (a clearance the map cannot give) leaves --out as it was, --force or not.
     check_run_folder(out, to_dict(settings), kind="flight", force=force, resumable=False)
@@ -47,14 +68,23 @@ def fly(
         from uavnav.plan.astar import astar
 
         plan = (astar if path == "astar" else anyangle)(grid)
-        jobs = [(plan.planner, None, plan.cells)]
+        jobs = [(plan.planner, None, plan.cells, grid)]
     elif path.endswith(".json"):
-        jobs = paths_from_eval(grid, path)
+        jobs = [(*job, grid) for job in paths_from_eval(grid, path)]
+    elif navigated:
+        record, jobs = _navigated_paths(grid, path, navigating, seeds)
     else:
-        raise ConfigError(f"--path must be astar, anyangle or an eval.json file, got {path!r}")
+        raise ConfigError(
+            f"--path must be astar, anyangle, an eval.json file, a navigator "
+            f"({', '.join(REFERENCE_NAMES)}) or a run folder, got {path!r}"
+        )
     flights, runs = [], []
-    for label, seed, cells in jobs:
-        flight = fly_one(grid, cells, settings, label=label, seed=seed)
+    for label, seed, cells, seen in jobs:
+        # a navigated path is smoothed and checked in the cells its drone flew through; the
+        # true map judges it too (true_map), and draws it
+        flight = fly_one(seen, cells, settings, label=label, seed=seed)
+        if seen is not grid:
+            flight.record["true_map"] = safety_numbers(grid, flight.result, settings.clearance)
         flights.append(flight)
         r = flight.record
         name = f"{label}{'' if seed is None else f' seed {seed}'}"
@@ -68,7 +98,7 @@ def fly(
             f"(configured {r['clearance_m']} m){mark}, active limit {r['active_limit']}"
         )
         if trials:
-            mc = monte_carlo(grid, cells, settings, trials, label=label, seed=seed)
+            mc = monte_carlo(seen, cells, settings, trials, label=label, seed=seed)
             runs.append(mc)
             typer.echo(
                 f"{name}: {mc['trials']} trials, "
@@ -83,13 +113,80 @@ def fly(
         to_dict(settings),
         kind="flight",
         force=force,
-        extra={"map": grid.describe(), "path": path},
+        extra={
+            "map": grid.describe(),
+            "path": path,
+            **({"navigate": record["navigate"]} if navigated else {}),
+        },
         grid=grid,
         resumable=False,
     )
+    if navigated:
+        from uavnav.io import write_json
+
+        write_json(out / "navigate.json", record)
     written = write_flight_folder(grid, flights, out, settings, runs)
     extra = ", monte_carlo.json and .png" if runs else ""
     typer.echo(f"wrote {written} ({len(flights)} flight(s)), figures{extra} and exports/")
+
+
+#: The ``--set`` sections of the navigate settings, for a navigated ``--path``.
+NAVIGATE_SECTIONS = ("sensor.", "belief.", "mdp.")
+
+
+def _navigated_paths(
+    grid: Any, policy: str, overrides: list[str], seeds: int | None
+) -> tuple[dict[str, Any], list[tuple[str, int, list[list[int]], Any]]]:
+    """navigate.json's data of one episode per seed of ``policy`` through the sensor, and the
+    (label, seed, true cells, :func:`~uavnav.navigate.flown_corridor`) of those that reached
+    the goal (the others are reported here)."""
+    from uavnav.cli.navigate import _learned_navigator, _trained_policy
+    from uavnav.config.convert import to_dict
+    from uavnav.navigate import (
+        NavigateConfig,
+        check_fits,
+        episode_summary,
+        flown_corridor,
+        run_episodes,
+    )
+    from uavnav.plan.navigators import reference_navigator
+
+    trained = None if policy in REFERENCE_NAMES else _trained_policy(policy)
+    base: dict[str, object] = {}
+    if trained is not None:  # the sensor and belief model it trained with, under what is given
+        base = {"sensor": to_dict(trained.config.sensor), "belief": to_dict(trained.config.belief)}
+    cfg = load_config(
+        NavigateConfig, None, overrides, options.given_run_size(seeds, None), base=base
+    )
+    grid.require_reachable()
+    check_fits(grid, cfg)
+    if trained is None:
+        navigator = reference_navigator(policy, grid)
+    else:
+        navigator = _learned_navigator(trained, grid, policy)
+    ran = run_episodes(grid, navigator, cfg)
+    episodes = [e.to_json() for e in ran]
+    jobs: list[tuple[str, int, list[list[int]], Any]] = []
+    for e in ran:
+        if e.success:
+            jobs.append((navigator.name, e.seed, e.path, flown_corridor(grid, e.path)))
+        else:
+            typer.echo(
+                f"{navigator.name} seed {e.seed}: {e.outcome} after {e.steps} steps, not flown"
+            )
+    record = {
+        "map": grid.describe(),
+        "policy": navigator.name,
+        "navigate": to_dict(cfg),
+        "summary": episode_summary(episodes),
+        "episodes": episodes,
+    }
+    if not jobs:
+        outcomes = ", ".join(e["outcome"] for e in episodes)
+        raise ConfigError(
+            f"--path {policy}: no episode reached the goal ({outcomes}), so there is no path to fly"
+        )
+    return record, jobs
 
 
 def _fmt_m(value: float | None) -> str:

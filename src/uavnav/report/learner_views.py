@@ -36,6 +36,15 @@ def _policy_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int, cfg: Re
     grid, ev = run.grid, learner.evals[seed]
     color = learner_color(learner.name)
     draw_obstacles_3d(ax, grid)
+    if ev.greedy_actions is None:  # a run with a sensor: the path alone
+        path_m = grid.to_metric(ev.path)
+        ax.plot(
+            *path_m.T, color=color, linewidth=1.6, label=f"path through the sensor ({ev.outcome})"
+        )
+        draw_start_goal_3d(ax, grid)
+        setup_axes_3d(ax, grid)
+        ax.set_title(f"Path through the sensor, seed {seed}")
+        return
     cells = policy_cells(ev.greedy_actions, ev.path, cfg.max_policy_arrows)
     pos = grid.to_metric(cells)
     vec = MOVES[ev.greedy_actions[tuple(cells.T)]] * np.asarray(grid.cell_size)

@@ -22,6 +22,7 @@ from uavnav.report.run_folder import RESUME_HINT, load_run
 from uavnav.report.run_records import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.summary import summarize_run
+from uavnav.report.unknown_map import UNKNOWN_MAP_DEFINITIONS, unknown_map_table
 from uavnav.report.viewer import write_viewer
 
 
@@ -305,6 +306,30 @@ def planning_reference(summary: dict[str, Any]) -> str:
     return f", value iteration on the MDP's own rewards (nothing learned) {reached}"
 
 
+def unknown_map_section(run: RunData, summary: dict[str, Any], conf: str) -> list[str]:
+    """The map never seen: every learner and reference flown through the run's sensor (no
+    lines for a run without one)."""
+    rows = summary["unknown_map"]
+    if not rows:
+        return []
+    first = next(iter(run.unknown_map.values()))
+    sensor = first["sensor"]
+    return [
+        "## On the map never seen: through the sensor",
+        "",
+        f"Every learner trained on the belief alone; every row below flies each seed once with "
+        f"a {sensor['kind']} of {sensor['range_max_m']} m (range noise {sensor['range_noise']}, "
+        f"dropout {sensor['dropout']}, drift {sensor['drift']} m a step), the seed drawing the "
+        "noise, so each row meets the same noise on the same seed. Collisions are judged on the "
+        "TRUE map. The learners' rows fly each seed's network (bold); D* Lite and replanned A* "
+        "take unknown cells as free; the oracle is A* on the true map. Mean over seeds "
+        f"[{conf} percentile bootstrap CI].",
+        "",
+        *unknown_map_table(rows, conf),
+        "",
+    ]
+
+
 def render_markdown(
     run: RunData, summary: dict[str, Any], figures: list[Path], animation: list[Path]
 ) -> str:
@@ -342,6 +367,7 @@ def render_markdown(
         "",
         *card_table(summary),
         "",
+        *unknown_map_section(run, summary, conf),
         "## Is each flight safe to fly?",
         "",
         "Each greedy path flown as the run's flight config says (its disturbance included): "
@@ -384,6 +410,8 @@ def render_markdown(
     out += generalisation_section(run.root)
     out += ["## Definitions", ""]
     out += [f"- `{k}`: {v}" for k, v in DEFINITIONS.items()]
+    if summary["unknown_map"]:
+        out += [f"- `unknown_map.{k}`: {v}" for k, v in UNKNOWN_MAP_DEFINITIONS.items()]
     out += [
         "",
         "## Run",

@@ -25,7 +25,7 @@ from uavnav.maps import GridMap
 from uavnav.report.run_records import CURVES, Flight, GreedyEval, Reference, SeedMetrics
 from uavnav.runs import METRIC_COLUMNS
 
-_EVAL_SEED_KEYS = ("seed", "success", "steps", "outcome", "path", "greedy_actions")
+_EVAL_SEED_KEYS = ("seed", "success", "steps", "outcome", "path")
 _FLIGHT_KEYS = (
     "label",
     "seed",
@@ -167,17 +167,32 @@ def _read_metric_rows(path: Path, variant: str) -> dict[int, list[dict[str, str]
 
 
 def read_eval(path: Path, grid: GridMap) -> dict[int, GreedyEval]:
-    """Parse ``eval.json``; greedy action fields must have the map's shape."""
+    """Parse ``eval.json``; greedy action fields must have the map's shape (a run with a
+    sensor has none)."""
     data = read_json(path, "greedy evaluation")
     seeds = data.get("seeds") if isinstance(data, dict) else None
     if not isinstance(seeds, list) or not seeds:
         raise RunFolderError(f"{path} must hold a non-empty list under 'seeds'")
+    sensing = (data.get("sensor") or {}).get("kind", "none") != "none"
     out: dict[int, GreedyEval] = {}
     for i, rec in enumerate(seeds):
         where = f"{path} seeds[{i}]"
-        lacking = [k for k in _EVAL_SEED_KEYS if k not in rec]
+        lacking = [
+            k for k in (*_EVAL_SEED_KEYS, *(() if sensing else ("greedy_actions",))) if k not in rec
+        ]
         if lacking:
             raise RunFolderError(f"{where} lacks key(s) {lacking}")
+        if rec["outcome"] not in ("goal", "obstacle", "timeout"):
+            raise RunFolderError(
+                f"{where}: outcome {rec['outcome']!r}, expected goal, obstacle or timeout"
+            )
+        seed = int(rec["seed"])
+        path_cells = _cells(rec["path"], f"{where}.path").astype(np.int64)
+        if sensing:
+            out[seed] = GreedyEval(
+                seed, bool(rec["success"]), int(rec["steps"]), str(rec["outcome"]), path_cells, None
+            )
+            continue
         actions = np.asarray(rec["greedy_actions"], dtype=np.int64)
         if actions.shape != grid.shape:
             raise RunFolderError(
@@ -186,17 +201,12 @@ def read_eval(path: Path, grid: GridMap) -> dict[int, GreedyEval]:
             )
         if actions.min() < -1 or actions.max() > 5:
             raise RunFolderError(f"{where}: greedy_actions must be -1 (obstacle) or 0..5")
-        if rec["outcome"] not in ("goal", "obstacle", "timeout"):
-            raise RunFolderError(
-                f"{where}: outcome {rec['outcome']!r}, expected goal, obstacle or timeout"
-            )
-        seed = int(rec["seed"])
         out[seed] = GreedyEval(
             seed=seed,
             success=bool(rec["success"]),
             steps=int(rec["steps"]),
             outcome=str(rec["outcome"]),
-            path=_cells(rec["path"], f"{where}.path").astype(np.int64),
+            path=path_cells,
             greedy_actions=actions,
         )
     return out
@@ -307,3 +317,32 @@ def read_learning_vs_rule(path: Path, evals: dict[int, GreedyEval]) -> dict[str,
             f"{path}: learning_vs_rule lists another number of seeds than 'seeds' ({len(evals)})"
         )
     return rec
+
+
+def read_unknown_map_rows(folder: Path) -> dict[str, dict[str, Any]]:
+    """``navigate/NAME.json`` of a compare run with a sensor, by name (empty: no folder)."""
+    if not folder.is_dir():
+        return {}
+    rows = {}
+    for path in sorted(folder.glob("*.json")):
+        data = read_json(path, "episodes through the sensor")
+        if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
+            raise RunFolderError(f"{path} must hold a JSON object with a list under 'episodes'")
+        for i, e in enumerate(data["episodes"]):
+            lacking = [k for k in _NAVIGATE_KEYS if k not in e]
+            if lacking:
+                raise RunFolderError(f"{path} episodes[{i}] lacks key(s) {lacking}")
+        rows[path.stem] = data
+    return rows
+
+
+_NAVIGATE_KEYS = (
+    "seed",
+    "success",
+    "outcome",
+    "steps",
+    "steps_over_oracle",
+    "collisions",
+    "replans",
+    "decision_ms",
+)

@@ -27,6 +27,7 @@ from uavnav.report.run_files import (
     read_references,
     read_rule_references,
     read_run_yaml,
+    read_unknown_map_rows,
     require_file,
 )
 from uavnav.report.run_records import LearnerRun, RunData
@@ -173,5 +174,6 @@ def load_run(run_dir: str | Path) -> RunData:
         learners=learners,
         rule=_whole(root / "references.json", read_rule_references),
         mdp_planning=_whole(root / "references.json", read_mdp_planning),
+        unknown_map=read_unknown_map_rows(root / "navigate"),
         missing=missing,
     )

@@ -46,8 +46,9 @@ class GreedyEval:
     outcome: str
     path: np.ndarray
     """Visited cells (n, 3), start inclusive."""
-    greedy_actions: np.ndarray
-    """(R, C, A) action index per cell, −1 on obstacles."""
+    greedy_actions: np.ndarray | None
+    """(R, C, A) action index per cell, −1 on obstacles; None for a run with a sensor (there
+    the action at a cell depends on what was seen on the way)."""
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,9 @@ class RunData:
     """``references.json``'s ``mdp_planning``: value iteration on the MDP's own rewards, nothing
     learned, rolled out greedily (``success``, ``steps``, ``outcome``, ``gamma``, …). None for
     runs written before it was recorded."""
+    unknown_map: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """``navigate/NAME.json`` of a run with a sensor (:mod:`uavnav.compare_unknown`): every
+    learner and reference flown through it, in navigate.json's format. Empty without one."""
     missing: dict[str, str] = field(default_factory=dict)
     """Learners the run lists (manifest ``variants``) or began, but that have no ``eval.json``
     (or were never flown), with why: name → ``"not trained to the end (40 of 100 episodes)"``.

@@ -19,6 +19,7 @@ from uavnav.report.learner_estimates import DEFINITIONS, compare_proposed, summa
 from uavnav.report.paper_claims import check_claims, planning_claims
 from uavnav.report.run_folder import load_run
 from uavnav.report.run_records import RunData
+from uavnav.report.unknown_map import summarize_rows
 
 #: What summary.json keeps of references.json's ``mdp_planning``.
 PLANNING_FIELDS = ("success", "steps", "outcome", "length", "gamma", "sweeps", "converged")
@@ -56,6 +57,7 @@ def summarize_run(run: RunData, config: ReportConfig | None = None) -> dict[str,
             ),
         },
         "learners": learners,
+        "unknown_map": summarize_rows(run.unknown_map, list(run.learners), config),
         "missing": list(run.missing),
         "missing_reasons": dict(run.missing),
         "proposed_vs": compare_proposed(learners, config),

@@ -1,0 +1,111 @@
+"""The comparison on a map the drone has never seen: every learner and every navigator that does
+not learn, flown through the same sensor.
+
+With ``sensor.kind`` other than none, ``uavnav compare`` trains its learners on the belief
+(:mod:`uavnav.learn.sensing`); this module then flies each seed's network and each reference
+navigator of :mod:`uavnav.plan.navigators` (D* Lite, replanned A*, the rule, the oracle) once per
+seed through the run's sensor, the seed drawing the noise, so that every row meets the same
+noise on the same seed. Each row is written as ``navigate/NAME.json`` in ``navigate.json``'s
+format (:mod:`uavnav.navigate`), which the report reads (success, steps over the oracle's,
+collisions with the TRUE map, replans, decision time).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from uavnav.io import write_json
+from uavnav.maps.grid import GridMap
+from uavnav.navigate import NavigateConfig, World, episode_summary, sensor_record
+from uavnav.plan.astar import astar
+from uavnav.plan.navigators import REFERENCE_NAMES, Navigator, reference_navigator
+
+if TYPE_CHECKING:
+    from uavnav.compare import CompareConfig
+
+#: The folder of a compare run that holds the rows flown through the sensor.
+FOLDER = "navigate"
+
+
+def navigate_config(config: CompareConfig) -> NavigateConfig:
+    """The navigate settings of a comparison: its sensor, belief model, rules and seeds."""
+    return NavigateConfig(
+        sensor=config.sensor, belief=config.belief, mdp=config.mdp, seeds=config.seeds
+    )
+
+
+def row(
+    world: World, name: str, navigators: list[tuple[int, Navigator]], learned: bool
+) -> dict[str, Any]:
+    """``navigate.json``'s data of one row: each (seed, navigator) flown once, with that seed's
+    noise (a learner has one network per seed; a reference the same navigator for every seed)."""
+    oracle_steps = astar(world.grid).steps
+    episodes = [world.run(nav, seed, oracle_steps, None)[0].to_json() for seed, nav in navigators]
+    return {
+        "map": world.grid.describe(),
+        "policy": name,
+        "learned": learned,
+        "sensor": sensor_record(world.cfg, world.grid),
+        "belief": world.cfg.belief.to_json(),
+        "max_steps": world.cfg.mdp.max_steps,
+        "summary": episode_summary(episodes),
+        "episodes": episodes,
+    }
+
+
+def learner_navigators(folder: Path, label: str) -> list[tuple[int, Navigator]]:
+    """Each seed's network of a trained run folder, as a navigator."""
+    import jax
+
+    from uavnav.learn.policy import load_policy
+    from uavnav.learn.sensing import LearnedNavigator
+
+    trained = load_policy(folder)
+    cfg = trained.config
+    return [
+        (
+            seed,
+            LearnedNavigator(
+                jax.tree.map(lambda x, i=i: x[i], trained.params), cfg, f"{label} (seed {seed})"
+            ),
+        )
+        for i, seed in enumerate(cfg.seeds)
+    ]
+
+
+def navigate_rows(grid: GridMap, config: CompareConfig, out: Path) -> list[str]:
+    """Fly every learner of ``out/train`` and every reference through the sensor; write
+    ``out/navigate/NAME.json`` (a row already written is kept: the run resumes). Returns the
+    row names, learners first."""
+    world = World(grid, navigate_config(config))
+    names = []
+    for variant in config.learners():
+        names.append(variant)
+        target = out / FOLDER / f"{variant}.json"
+        if not target.is_file():
+            navigators = learner_navigators(out / "train" / variant, variant)
+            write_json(target, row(world, variant, navigators, learned=True))
+    for name in REFERENCE_NAMES:
+        names.append(name)
+        target = out / FOLDER / f"{name}.json"
+        if not target.is_file():
+            navigator = reference_navigator(name, grid)
+            shared = [(seed, navigator) for seed in config.seeds]
+            write_json(target, row(world, name, shared, learned=False))
+    return names
+
+
+def read_rows(run_dir: Path) -> dict[str, dict[str, Any]]:
+    """The rows of ``run_dir/navigate`` by name, learners first (empty: no sensor)."""
+    folder = run_dir / FOLDER
+    if not folder.is_dir():
+        return {}
+    rows = {p.stem: json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))}
+    order = sorted(rows, key=lambda n: (not rows[n].get("learned", False), _rank(n)))
+    return {n: rows[n] for n in order}
+
+
+def _rank(name: str) -> int:
+    return REFERENCE_NAMES.index(name) if name in REFERENCE_NAMES else -1
