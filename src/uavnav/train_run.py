@@ -15,7 +15,7 @@ from pathlib import Path
 from uavnav.config.convert import to_dict
 from uavnav.io import write_json
 from uavnav.learn.bank import map_bank
-from uavnav.learn.config import TrainConfig
+from uavnav.learn.config import TrainConfig, learner_switches
 from uavnav.learn.experiment import (
     greedy_seeds,
     learning_vs_rule,
@@ -50,6 +50,7 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
     if config.sensor.kind != "none":
         return {
             "variant": config.variant,
+            "switches": learner_switches(config.learner),
             "map": grid.describe(),
             "astar_steps": astar(grid).steps,
             "sensor": to_dict(config.sensor),
@@ -57,6 +58,7 @@ def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dic
         }
     evaluation: dict[str, object] = {
         "variant": config.variant,
+        "switches": learner_switches(config.learner),
         "map": grid.describe(),
         "astar_steps": astar(grid).steps,
         "seeds": greedy_seeds(config, state, grid),
@@ -123,7 +125,12 @@ def train_run(
             kind="train",
             force=force,
             resume=resume,
-            extra={"variant": config.variant, "seeds": list(config.seeds), "map": grid.describe()},
+            extra={
+                "variant": config.variant,
+                "switches": learner_switches(config.learner),
+                "seeds": list(config.seeds),
+                "map": grid.describe(),
+            },
             grid=grid,
         )
         if not resumed:

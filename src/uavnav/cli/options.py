@@ -93,6 +93,12 @@ def workers_or_cores(workers: int | None) -> int:
     return available_cores() if jax.default_backend() == "cpu" else 1
 
 
+def note(line: str) -> None:
+    """One ``note:`` line on stderr: something the command did that the user should know of
+    (stdout keeps its JSON)."""
+    typer.echo(f"note: {line}", err=True)
+
+
 def given_run_size(seeds: int | None, episodes: int | None) -> dict[str, object]:
     """The config fields set by ``--seeds K`` (seeds 0..K-1) and ``--episodes N``, only those
     the user gave: they override ``--config`` and ``--set``, while unset flags mask nothing."""

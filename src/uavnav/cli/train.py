@@ -40,8 +40,11 @@ def train(
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
     from uavnav.train_run import train_run
 
-    # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line.
-    cfg = train_config(variant, config, set_, **options.given_run_size(seeds, episodes))
+    # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line; a
+    # variant named over the --config file's replaces its switches there too, and says so.
+    cfg = train_config(
+        variant, config, set_, note=options.note, **options.given_run_size(seeds, episodes)
+    )
     grid = load_map(map_spec)
     with options.resumable(out), kept_as_found(out):
         result = train_run(grid, cfg, out, resume=resume, force=force, progress=progress)

@@ -7,7 +7,9 @@ every value except the switches that define them (see :data:`VARIANTS`).
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar, Literal
 
@@ -277,6 +279,20 @@ ABLATIONS = (
 #: The learner ``uavnav train`` trains when no variant is named.
 DEFAULT_VARIANT = "proposed"
 
+#: The switches of the learners: every LearnerConfig field a preset sets, then those every
+#: preset leaves off. A run records their values beside its variant (manifest.json, eval.json).
+SWITCHES: tuple[str, ...] = tuple(
+    dict.fromkeys([*(key for switches in VARIANTS.values() for key in switches), *OFF_SWITCHES])
+)
+
+
+def learner_switches(learner: LearnerConfig) -> dict[str, object]:
+    """``learner``'s values of :data:`SWITCHES`: what made it the learner it is, recorded in a
+    run's manifest.json and eval.json so that they can be read against its config.yaml."""
+    from uavnav.config.convert import to_dict
+
+    return {name: to_dict(getattr(learner, name)) for name in SWITCHES}
+
 
 def preset(variant: str) -> dict[str, object]:
     """The LearnerConfig values that define ``variant`` (its switches, see :data:`VARIANTS`)."""
@@ -369,10 +385,54 @@ class TrainConfig:
             )
 
 
+def replace_file_variant(
+    file_data: dict[str, Any], variant: object, file: str, flag: str
+) -> tuple[dict[str, Any], str | None]:
+    """The ``--config`` layer ``file_data`` made to train ``variant``, which a later layer
+    (``flag``: ``--variant proposed``) names over the file's own variant, and one line saying so
+    (None when the file names no variant, or this one).
+
+    A file's learner block (a run's config.yaml holds all of it) carries its variant's switches;
+    laid over ``variant``'s, they would train the file's learner under the new name. So of the
+    switches that tell the two presets apart, those the block holds at the file's variant's
+    values give way to ``variant``'s; those it sets otherwise stay, as a value given always wins
+    over a preset. The run then trains what its labels say.
+    """
+    old = file_data.get("variant")
+    if not isinstance(old, str) or not isinstance(variant, str) or old == variant:
+        return file_data, None
+    line = f"{flag} replaces {file}'s variant {old}"
+    learner = file_data.get("learner")
+    if old not in VARIANTS or variant not in VARIANTS or not isinstance(learner, dict):
+        return file_data, line
+    from uavnav.config.convert import to_dict
+
+    before, after = to_dict(variant_learner(old)), to_dict(variant_learner(variant))
+    apart = [key for key in before if before[key] != after[key] and key in learner]
+    replaced = [key for key in apart if learner[key] == before[key]]
+    kept = [key for key in apart if learner[key] != before[key]]
+
+    def listed(keys: list[str], values: dict[str, Any]) -> str:
+        return ", ".join(f"{key}={json.dumps(values[key])}" for key in keys)
+
+    if replaced:
+        line += (
+            f": its learner block's {old} switches ({listed(replaced, learner)}) give way to "
+            f"{variant}'s ({listed(replaced, after)})"
+        )
+    if kept:
+        line += f"; kept as the file sets them: {listed(kept, learner)}"
+    if not apart:
+        line += f": its learner block sets none of the switches that tell {old} from {variant}"
+    data = {**file_data, "learner": {k: v for k, v in learner.items() if k not in replaced}}
+    return data, line
+
+
 def train_config(
     variant: str | None = None,
     path: str | None = None,
     overrides: tuple[str, ...] | list[str] = (),
+    note: Callable[[str], object] | None = None,
     **fields: object,
 ) -> TrainConfig:
     """:func:`~uavnav.config.load_config` for a training run: defaults ← the variant's switches
@@ -381,11 +441,25 @@ def train_config(
     The variant is whichever layer names it last ("proposed" when none does), and its switches
     lie under everything given, so the config records the learner that trains.
     ``train_config("proposed", overrides=["learner.l2=0"])`` is the no-L2 ablation: explicit
-    settings always win over the preset.
+    settings always win over the preset. A later layer that names another variant than the
+    file's also replaces the file's variant's switches in its learner block
+    (:func:`replace_file_variant`), and ``note`` gets the line that says which.
     """
-    from uavnav.config import load_config
+    from uavnav.config import load_config, merge, parse_overrides
+    from uavnav.config.user_files import read_yaml
 
     given: dict[str, Any] = dict(fields)
     if variant is not None:
         given["variant"] = variant
-    return load_config(TrainConfig, path, overrides, given)
+    file_data = read_yaml(path) if path is not None else {}
+    later = merge(parse_overrides(list(overrides)), given).get("variant")
+    line = None
+    if path is not None and later is not None:
+        flag = f"--variant {later}" if variant is not None else f"--set variant={later}"
+        if variant is None and "variant" in fields:
+            flag = f"variant {later}"
+        file_data, line = replace_file_variant(file_data, later, str(path), flag)
+    config = load_config(TrainConfig, None, overrides, given, base=file_data)
+    if line is not None and note is not None:
+        note(line)
+    return config
