@@ -145,3 +145,40 @@ def test_trajectory_origin_comes_from_the_flight_config(tmp_path):
     home = plan["mission"]["plannedHomePosition"]
     default = FlightConfig().export_origin
     assert home[0] == pytest.approx(10.0) and home[1] == pytest.approx(default.longitude_deg)
+
+
+def test_trajectory_is_the_first_half_of_fly(tmp_path):
+    """fly's pruned waypoints through `uavnav trajectory --map` give fly's polynomial: the same
+    timing, yaw, clearance insertions and feasibility stretching (both happen here)."""
+    from uavnav.config import load_config
+    from uavnav.export.crazyswarm import write_crazyswarm_csv
+    from uavnav.flight.mission import FlightConfig, plan_trajectory, smooth_waypoints
+    from uavnav.maps import load_map
+    from uavnav.plan.astar import astar
+
+    grid = load_map("paper")
+    overrides = ["v_max=4", "a_max=6", "yaw=velocity"]
+    settings = load_config(FlightConfig, None, overrides)
+    planned = plan_trajectory(grid, astar(grid).cells, settings)
+    assert planned.insertions > 0 and planned.stretched.factor > 1.0  # both halves at work
+    again = smooth_waypoints(planned.waypoints_m, settings, grid).trajectory
+    for ours, fly in (
+        (again.position, planned.trajectory.position),
+        (again.yaw_spline, planned.trajectory.yaw_spline),
+    ):
+        np.testing.assert_array_equal(ours.coefficients, fly.coefficients)
+        np.testing.assert_array_equal(ours.durations, fly.durations)
+
+    waypoints = tmp_path / "w.json"
+    waypoints.write_text(json.dumps({"waypoints_m": planned.waypoints_m.tolist()}))
+    out = tmp_path / "out"
+    args = ["trajectory", str(waypoints), "--map", "paper", "-o", str(out), "--yaw", "velocity"]
+    result = CliRunner().invoke(app, [*args, "--set", "v_max=4", "--v-max", "4", "--a-max", "6"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["clearance_insertions"] == planned.insertions
+    assert summary["time_scale"] == pytest.approx(planned.stretched.factor)
+    fly_file = write_crazyswarm_csv(
+        tmp_path / "fly.csv", planned.trajectory.position, planned.trajectory.yaw_spline
+    )
+    assert (out / "crazyswarm.csv").read_text() == fly_file.read_text()

@@ -53,6 +53,11 @@ def episodes_option(default: int) -> typer.models.OptionInfo:
     )
 
 
+def out_option(what: str, default: Any = ...) -> typer.models.OptionInfo:
+    """``--out``/``-o``: what the command writes (``what``); required unless ``default``."""
+    return typer.Option(default, "--out", "-o", help=what)
+
+
 def resume_option() -> typer.models.OptionInfo:
     """``--resume``: continue the run a kill or a crash stopped (see :func:`resumable`)."""
     return typer.Option(False, "--resume", help="Continue the interrupted run in --out.")

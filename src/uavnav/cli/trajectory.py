@@ -1,9 +1,12 @@
-"""``uavnav trajectory``: waypoints file → minimum-snap trajectory → CSV, Crazyswarm, QGC files."""
+"""``uavnav trajectory``: waypoints file → minimum-snap trajectory → CSV, Crazyswarm, QGC files.
+
+It is the first half of ``uavnav fly`` (:func:`uavnav.flight.mission.smooth_waypoints`: the same
+timing, yaw, clearance insertions with ``--map`` and feasibility stretching), so the waypoints
+of a flight's ``flight.json`` give the polynomial that flight flew."""
 
 from __future__ import annotations
 
 import json
-from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -14,28 +17,32 @@ from uavnav.errors import TrajectoryError
 from uavnav.export.crazyswarm import MAX_DEGREE, MAX_PIECES, write_crazyswarm_csv
 from uavnav.export.csv import write_trajectory_csv
 from uavnav.export.qgc import write_qgc_plan, write_qgc_wpl
-from uavnav.flight.mission import FlightConfig
-from uavnav.trajectory.min_snap import MinSnapTrajectory
-from uavnav.trajectory.timing import optimize_durations, trapezoidal_durations
+from uavnav.flight.mission import FlightConfig, smooth_waypoints
+from uavnav.trajectory.min_snap import YawMode
 from uavnav.trajectory.waypoints_file import read_waypoints
 
 #: The defaults the help shows (the config's own; the loader applies them).
 _FLIGHT = FlightConfig()
 
 
-class YawMode(str, Enum):
-    """How the trajectory's yaw is chosen."""
-
-    hold = "hold"
-    velocity = "velocity"
-
-
 def trajectory(
-    waypoints_file: Path = typer.Argument(..., metavar="WAYPOINTS", help="x,y,z CSV or JSON."),
-    out: Path = typer.Option(..., "--out", help="Folder for the exports."),
+    waypoints_file: Path = typer.Argument(
+        ...,
+        metavar="WAYPOINTS",
+        help="x,y,z CSV or JSON (a flight.json: its first flight's pruned waypoints_m).",
+    ),
+    out: Path = options.out_option("Folder for the exports."),
+    map_spec: str | None = typer.Option(
+        None,
+        "--map",
+        help="Preset name or map file the waypoints lie in: midpoints are inserted until the "
+        "trajectory keeps the clearance, as `uavnav fly` does [default: none, unchecked].",
+    ),
     config: Path | None = options.config_option("FlightConfig", "flight"),
     overrides: list[str] = options.set_option(
-        "FlightConfig", "export_origin.altitude_m=500", "; its timing and export fields apply here"
+        "FlightConfig",
+        "export_origin.altitude_m=500",
+        "; all but the simulated flight's (dt, substeps, gains, disturbance) apply here",
     ),
     v_max: float | None = typer.Option(
         None,
@@ -47,10 +54,19 @@ def trajectory(
         "--a-max",
         help=f"Acceleration for the timing (m/s²) [default: {_FLIGHT.a_max}, a_max].",
     ),
-    optimize: bool = typer.Option(
-        False, "--optimize", help="Redistribute segment times (total fixed) to lower the snap."
+    optimize: bool | None = typer.Option(
+        None,
+        "--optimize/--no-optimize",
+        help="Redistribute segment times (total fixed) to lower the snap "
+        f"[default: {_FLIGHT.optimize_timing}, optimize_timing].",
+        show_default=False,
     ),
-    yaw: YawMode = typer.Option(YawMode.velocity, "--yaw", help="hold, or face the velocity."),
+    yaw: YawMode | None = typer.Option(
+        None,
+        "--yaw",
+        help=f"hold, or face the velocity [default: {_FLIGHT.yaw}, yaw].",
+        show_default=False,
+    ),
     rate: float | None = typer.Option(
         None,
         "--rate",
@@ -79,12 +95,14 @@ def trajectory(
     """Solve a minimum-snap trajectory through WAYPOINTS and write trajectory.csv,
     crazyswarm.csv, mission.waypoints and mission.plan into --out (x east, y north, z up).
 
-    Timing, sampling rate and geographic origin are those of `uavnav fly` (FlightConfig: see
-    `uavnav config flight`): defaults ← --config ← --set ← the flags given.
+    The first half of `uavnav fly`, with its FlightConfig (see `uavnav config flight`):
+    timing, yaw, clearance (with --map), feasibility stretching, sampling rate and geographic
+    origin; defaults ← --config ← --set ← the flags given.
     """
     from uavnav.config import load_config
 
     given: dict[str, Any] = {"v_max": v_max, "a_max": a_max, "export_rate_hz": rate}
+    given |= {"yaw": yaw, "optimize_timing": optimize}
     given["export_origin"] = {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": alt}
     settings = load_config(FlightConfig, config, overrides, options.given_flags(given))
     origin = settings.export_origin
@@ -95,11 +113,14 @@ def trajectory(
     check_writable(out, folder=True)
     names = ("trajectory.csv", "crazyswarm.csv", "mission.waypoints", "mission.plan")
     refuse_overwrite([out / name for name in names], force, inputs=[waypoints_file])
+    grid = None
+    if map_spec is not None:
+        from uavnav.maps import load_map
+
+        grid = load_map(map_spec)
     points = read_waypoints(waypoints_file)
-    durations = trapezoidal_durations(points, settings.v_max, settings.a_max)
-    if optimize:
-        durations = optimize_durations(points, durations, total_fixed=True).durations
-    traj = MinSnapTrajectory.through(points, durations, yaw=yaw.value)
+    smoothed = smooth_waypoints(points, settings, grid)
+    traj = smoothed.trajectory
     if traj.position.degree <= MAX_DEGREE and traj.position.n_segments > MAX_PIECES:
         raise TrajectoryError(
             f"{traj.position.n_segments} segments: a Crazyflie holds at most {MAX_PIECES} pieces "
@@ -110,11 +131,15 @@ def trajectory(
     if traj.position.degree <= MAX_DEGREE:
         written.append(write_crazyswarm_csv(out / "crazyswarm.csv", traj.position, traj.yaw_spline))
     written.append(write_qgc_wpl(out / "mission.waypoints", traj.waypoints, origin))
-    written.append(write_qgc_plan(out / "mission.plan", traj.waypoints, origin))
+    written.append(
+        write_qgc_plan(out / "mission.plan", traj.waypoints, origin, cruise_speed=settings.v_max)
+    )
     summary = {
         "segments": traj.position.n_segments,
         "duration_s": round(traj.duration, 6),
         "snap_cost": traj.snap_cost(),
+        "time_scale": round(smoothed.stretched.factor, 6),
+        "clearance_insertions": None if grid is None else smoothed.insertions,
         "files": [str(p) for p in written],
     }
     typer.echo(json.dumps(summary, indent=2))

@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, get_args
 
 import numpy as np
 
@@ -29,14 +29,14 @@ from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
 from uavnav.plan.line_of_sight import line_of_sight_m
 from uavnav.plan.waypoints import as_cells, path_length, prune_waypoints
-from uavnav.trajectory.min_snap import MinSnapTrajectory
+from uavnav.trajectory.min_snap import MinSnapTrajectory, YawMode
 from uavnav.trajectory.safety import (
     StretchResult,
     ensure_clear,
     obstacle_distance,
     stretch_until_feasible,
 )
-from uavnav.trajectory.timing import trapezoidal_durations
+from uavnav.trajectory.timing import optimize_durations, trapezoidal_durations
 
 #: Sampling rate of ``t``, ``reference`` and ``flown`` in flight.json (docs/run-folder.md).
 RECORD_RATE_HZ = 50.0
@@ -70,6 +70,12 @@ class FlightConfig:
     """Sampling rate of the exported trajectory CSV (Hz)."""
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     """Wind, gusts, drag, model error and sensor noise of the simulated flight (all off)."""
+    yaw: YawMode = "hold"
+    """Heading of the trajectory: "hold" keeps the start's (0 rad), "velocity" faces the
+    direction of travel at every waypoint (assumed)."""
+    optimize_timing: bool = False
+    """Redistribute the trapezoidal segment times, their total fixed, to lower the snap (before
+    the feasibility stretching); assumed off."""
 
     def __post_init__(self) -> None:
         for name in ("v_max", "a_max", "dt", "export_rate_hz"):
@@ -85,6 +91,9 @@ class FlightConfig:
                 f"flight.airframe {self.airframe!r} is unknown; choose one of {sorted(AIRFRAMES)}"
             )
         flown_airframe(AIRFRAMES[self.airframe], self.disturbance)  # drag known, vehicle valid
+        if self.yaw not in get_args(YawMode):
+            choices = list(get_args(YawMode))
+            raise ConfigError(f"flight.yaw must be one of {choices}, got {self.yaw!r}")
 
 
 class Flight(NamedTuple):
@@ -170,6 +179,45 @@ class Planned(NamedTuple):
     feasibility: FeasibilityReport
 
 
+class Smoothed(NamedTuple):
+    """Metric waypoints made into a clear, feasible trajectory: the half of a flight that
+    ``uavnav trajectory`` runs on a waypoints file."""
+
+    trajectory: MinSnapTrajectory
+    stretched: StretchResult
+    insertions: int
+    feasibility: FeasibilityReport
+
+
+def smooth_waypoints(
+    waypoints_m: np.ndarray, config: FlightConfig, grid: GridMap | None = None
+) -> Smoothed:
+    """Trapezoidal timing (optimized with ``config.optimize_timing``) → minimum snap with
+    ``config.yaw`` → with ``grid``, midpoints inserted until it keeps ``config.clearance`` →
+    slowed down until feasible: what both ``uavnav fly`` and ``uavnav trajectory`` do to
+    waypoints, so the same waypoints give the same polynomial."""
+    airframe = airframe_by_name(config.airframe)
+
+    def build(points: np.ndarray) -> MinSnapTrajectory:
+        durations = trapezoidal_durations(points, config.v_max, config.a_max)
+        if config.optimize_timing:
+            durations = optimize_durations(points, durations, total_fixed=True).durations
+        return MinSnapTrajectory.through(points, durations, yaw=config.yaw)
+
+    def check(trajectory: MinSnapTrajectory) -> str | None:
+        report = feasibility(trajectory, airframe, config.limits)
+        return None if report.feasible else report.active_limit
+
+    if grid is None:
+        trajectory, insertions = build(np.asarray(waypoints_m, dtype=float)), 0
+    else:
+        clear = ensure_clear(build, waypoints_m, grid, config.clearance)
+        trajectory, insertions = clear.trajectory, clear.insertions
+    stretched = stretch_until_feasible(trajectory.time_scaled, check)
+    report = feasibility(stretched.trajectory, airframe, config.limits)
+    return Smoothed(stretched.trajectory, stretched, insertions, report)
+
+
 def plan_trajectory(grid: GridMap, cells: object, config: FlightConfig) -> Planned:
     """Prune, smooth, clear and slow the grid path ``cells`` (K, 3) into a trajectory."""
     half_cell = 0.5 * min(grid.cell_size)
@@ -178,31 +226,18 @@ def plan_trajectory(grid: GridMap, cells: object, config: FlightConfig) -> Plann
             f"flight.clearance {config.clearance} m must be below half the smallest cell edge "
             f"({half_cell} m) of map {grid.name!r}: cell centres are that close to obstacles"
         )
-    airframe = airframe_by_name(config.airframe)
     path = as_cells(cells, "grid path")
     waypoints_cells = clear_waypoints(grid, path, config.clearance)
     waypoints_m = grid.to_metric(waypoints_cells)
-
-    def build(points: np.ndarray) -> MinSnapTrajectory:
-        return MinSnapTrajectory.through(
-            points, trapezoidal_durations(points, config.v_max, config.a_max)
-        )
-
-    def check(trajectory: MinSnapTrajectory) -> str | None:
-        report = feasibility(trajectory, airframe, config.limits)
-        return None if report.feasible else report.active_limit
-
-    clear = ensure_clear(build, waypoints_m, grid, config.clearance)
-    stretched = stretch_until_feasible(clear.trajectory.time_scaled, check)
-    report = feasibility(stretched.trajectory, airframe, config.limits)
+    smoothed = smooth_waypoints(waypoints_m, config, grid)
     return Planned(
         path,
         waypoints_cells,
         waypoints_m,
-        stretched.trajectory,
-        stretched,
-        clear.insertions,
-        report,
+        smoothed.trajectory,
+        smoothed.stretched,
+        smoothed.insertions,
+        smoothed.feasibility,
     )
 
 
