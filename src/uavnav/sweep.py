@@ -35,7 +35,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import yaml
 
@@ -47,6 +47,9 @@ from uavnav.errors import ConfigError, RunFolderError, UavnavError
 from uavnav.io import write_text
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps.grid import GridMap
+
+#: Where a sweep's cells run: worker processes here, or Ray Tune trials (``uavnav[ray]``).
+SweepBackend = Literal["local", "ray"]
 
 RESULT_COLUMNS = (
     "cell",
@@ -303,7 +306,7 @@ def run_sweep(
     sweep: SweepConfig,
     out: str | Path,
     *,
-    backend: str = "local",
+    backend: SweepBackend = "local",
     address: str | None = None,
     force: bool = False,
     progress: bool = False,
@@ -317,8 +320,8 @@ def run_sweep(
     """
     from uavnav.workers import check_workers
 
-    if backend not in ("local", "ray"):
-        raise ConfigError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if backend not in get_args(SweepBackend):
+        raise ConfigError(f"backend must be one of {list(get_args(SweepBackend))}, got {backend!r}")
     if address is not None and backend != "ray":
         raise ConfigError("--address only applies to --backend ray")
     check_workers(workers)

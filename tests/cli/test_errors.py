@@ -95,7 +95,7 @@ BAD_NUMBER = {
     "report": ["report", "{root}", "--set", "smoothing_window=wide"],
     "sweep": ["sweep", "{sweep}", "--out", "{root}/s", "--set", "learner.gamma=most"],
     "train": ["train", "{map}", "--out", "{root}/r", "--episodes", "abc"],
-    "train-generalist": ["train-generalist", "--out", "{root}/g", "--maps", "lots"],
+    "train-generalist": ["train-generalist", "--out", "{root}/g", "--train-maps", "lots"],
     "trajectory": ["trajectory", "{wp}", "--out", "{root}/t", "--rate", "often"],
 }
 UNWRITABLE_OUT = {

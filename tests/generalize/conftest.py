@@ -33,7 +33,7 @@ def _train(out: Path, extra: list[str]) -> Path:
 
     from uavnav.cli import app
 
-    args = ["train-generalist", "--out", str(out), "--episodes", "30", "--maps", "4"]
+    args = ["train-generalist", "--out", str(out), "--episodes", "30", "--train-maps", "4"]
     result = CliRunner().invoke(app, [*args, "--no-progress", *extra])
     assert result.exit_code == 0, result.output
     return out

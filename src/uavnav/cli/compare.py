@@ -17,7 +17,7 @@ def compare(
         len(field_default(CompareConfig, "seeds")), "shared by every learner"
     ),
     episodes: int | None = options.episodes_option(field_default(CompareConfig, "episodes")),
-    out: str = typer.Option("runs/compare", "--out", "-o", help="Run folder to write."),
+    out: str = options.out_option("Run folder to write.", "runs/compare"),
     ablations: bool = typer.Option(
         False,
         "--ablations",

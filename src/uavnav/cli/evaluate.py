@@ -16,7 +16,7 @@ _GENERALIST = GeneralistConfig()
 
 
 def train_generalist(
-    out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
+    out: str = options.out_option("Run folder to write."),
     variant: str | None = typer.Option(
         None,
         "--variant",
@@ -25,11 +25,10 @@ def train_generalist(
     ),
     seeds: int | None = options.seeds_option(len(_GENERALIST.train.seeds)),
     episodes: int | None = options.episodes_option(_GENERALIST.train.episodes),
-    maps: int | None = typer.Option(
+    train_maps: int | None = typer.Option(
         None,
-        "--maps",
-        "-m",
-        help="Random training maps in the bank "
+        "--train-maps",
+        help="Random training maps in the bank, train_maps "
         f"[default: {_GENERALIST.train_maps}, or the --config value].",
     ),
     config: str | None = options.config_option("GeneralistConfig", "generalist"),
@@ -53,7 +52,7 @@ def train_generalist(
     """
     from uavnav.learn.generalist import generalist_config, train_generalist
 
-    cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, maps))
+    cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, train_maps))
     with options.resumable(out), kept_as_found(out):
         folder = train_generalist(cfg, out, force=force, resume=resume, progress=progress)
     typer.echo(
@@ -64,7 +63,7 @@ def train_generalist(
 
 
 def _train_fields(
-    variant: str | None, seeds: int | None, episodes: int | None, maps: int | None
+    variant: str | None, seeds: int | None, episodes: int | None, train_maps: int | None
 ) -> dict[str, Any]:
     """The config fields the user gave on the command line; omitted options keep the defaults
     of :class:`~uavnav.learn.generalist.GeneralistConfig` (or the values of ``--config``)."""
@@ -73,8 +72,8 @@ def _train_fields(
     if variant is not None:
         train["variant"] = variant
     fields: dict[str, Any] = {"train": train}
-    if maps is not None:
-        fields["train_maps"] = maps
+    if train_maps is not None:
+        fields["train_maps"] = train_maps
     return fields
 
 
@@ -96,14 +95,12 @@ def evaluate(
         "belief.KEY=V over the run's own (e.g. --set sensor.range_noise=0.05)",
     ),
     count: int = typer.Option(
-        100, "--count", "-n", help="Number of random held-out maps (map files: all of them)."
+        100, "--count", help="Number of random held-out maps (map files: all of them)."
     ),
     baseline: str | None = typer.Option(
         None, "--baseline", help="Another run folder (e.g. a one-map `uavnav train` run)."
     ),
-    out: str = typer.Option(
-        ..., "--out", "-o", help="JSON file to write (figure: same stem .png)."
-    ),
+    out: str = options.out_option("JSON file to write (figure: same stem .png)."),
     delta: float | None = typer.Option(
         None,
         "--delta",

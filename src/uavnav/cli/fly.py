@@ -3,21 +3,25 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import get_args
 
 import typer
 
 from uavnav.cli import options
 from uavnav.config import load_config
 from uavnav.errors import ConfigError
+from uavnav.plan.config import PlannerName
 from uavnav.runs import check_run_folder, open_run_folder
 
 
 def fly(
     map_spec: str = typer.Argument(..., metavar="MAP", help="Preset name or map file."),
     path: str = typer.Option(
-        "astar", "--path", help="astar, anyangle, or an eval.json (flies every successful seed)."
+        "astar",
+        "--path",
+        help=f"{', '.join(get_args(PlannerName))}, or an eval.json (flies every successful seed).",
     ),
-    out: Path = typer.Option(..., "--out", help="Run folder for flight.json, figures, exports."),
+    out: Path = options.out_option("Run folder for flight.json, figures, exports."),
     config: Path | None = options.config_option("FlightConfig", "flight"),
     overrides: list[str] = options.set_option("FlightConfig", "v_max=2 --set airframe=hummingbird"),
     force: bool = options.force_option("the flight in --out (only a folder a flight wrote)"),
@@ -42,7 +46,7 @@ def fly(
     # the way (a clearance the map cannot give) leaves --out as it was, --force or not.
     check_run_folder(out, to_dict(settings), kind="flight", force=force, resumable=False)
     grid = load_map(map_spec)
-    if path in ("astar", "anyangle"):
+    if path in get_args(PlannerName):
         from uavnav.plan.anyangle import anyangle
         from uavnav.plan.astar import astar
 
@@ -51,7 +55,8 @@ def fly(
     elif path.endswith(".json"):
         jobs = paths_from_eval(grid, path)
     else:
-        raise ConfigError(f"--path must be astar, anyangle or an eval.json file, got {path!r}")
+        planners = ", ".join(get_args(PlannerName))
+        raise ConfigError(f"--path must be {planners} or an eval.json file, got {path!r}")
     flights, runs = [], []
     for label, seed, cells in jobs:
         flight = fly_one(grid, cells, settings, label=label, seed=seed)

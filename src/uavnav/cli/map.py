@@ -176,7 +176,7 @@ def check(
 @app.command("show")
 def show(
     map_spec: str = typer.Argument(..., metavar="MAP", help=MAP_HELP),
-    out: Path = typer.Option(..., "--out", help="PNG file to write."),
+    out: Path = options.out_option("PNG file to write."),
     start: str | None = typer.Option(None, "--start", help=START_HELP),
     goal: str | None = typer.Option(None, "--goal", help=GOAL_HELP),
     start_m: str | None = typer.Option(None, "--start-m", help=START_M_HELP),
@@ -214,7 +214,7 @@ def show(
 @app.command("convert")
 def convert(
     source: str = typer.Argument(..., metavar="SRC", help=MAP_HELP),
-    out: Path = typer.Option(..., "--out", help="The .npz map to write."),
+    out: Path = options.out_option("The .npz map to write."),
     start: str | None = typer.Option(None, "--start", help=START_HELP),
     goal: str | None = typer.Option(None, "--goal", help=GOAL_HELP),
     start_m: str | None = typer.Option(None, "--start-m", help=START_M_HELP),

@@ -20,9 +20,7 @@ def navigate(
         help=f"{', '.join(REFERENCE_NAMES)} (the navigators that do not learn; the oracle is A* "
         "on the true map), or a run folder trained with a sensor.",
     ),
-    out: Path = typer.Option(
-        ..., "--out", help="Run folder for navigate.json, belief_seed{K}.npz and scans/."
-    ),
+    out: Path = options.out_option("Run folder for navigate.json, belief_seed{K}.npz and scans/."),
     seeds: int | None = options.seeds_option(1, "one episode each, its own sensor noise"),
     scans: bool = typer.Option(
         False, "--scans", help="Also write every scan as scans/seed{K}/{step:05d}.pcd."

@@ -1,4 +1,4 @@
-"""The flags every command spells alike (--config, --set, --seeds, --episodes, --resume,
+"""The flags every command spells alike (--config, --set, --seeds, --episodes, --out, --resume,
 --force, --progress, --workers), each declared once, and what the training commands share
 behind them: the flags typed as the top config layer, and a run that can be interrupted."""
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from enum import Enum
 
 import typer
 
@@ -11,21 +10,14 @@ from uavnav.cli import options
 from uavnav.maps import load_map
 from uavnav.plan.anyangle import anyangle
 from uavnav.plan.astar import astar
-from uavnav.plan.config import PlanConfig
+from uavnav.plan.config import PlanConfig, PlannerName
 
 _PLAN = PlanConfig()
 
 
-class Planner(str, Enum):
-    """The classical planners the command can run."""
-
-    astar = "astar"
-    anyangle = "anyangle"
-
-
 def plan(
     map_spec: str = typer.Argument(..., metavar="MAP", help="Preset name or map file."),
-    planner: Planner | None = typer.Option(
+    planner: PlannerName | None = typer.Option(
         None,
         "--planner",
         help=f"astar: optimal 6-connected; anyangle: shortest segments [default: {_PLAN.planner}].",
@@ -45,7 +37,7 @@ def plan(
     """Plan a reference path from the map's start to its goal and print it."""
     from uavnav.config import load_config
 
-    flags = {"planner": planner.value if planner else None, "clearance": clearance}
+    flags = {"planner": planner, "clearance": clearance}
     settings = load_config(PlanConfig, config, overrides, options.given_flags(flags))
     grid = load_map(map_spec)
     run = astar if settings.planner == "astar" else anyangle

@@ -7,15 +7,16 @@ import json
 import typer
 
 from uavnav.cli import options
+from uavnav.sweep import SweepBackend
 
 
 def sweep(
     config: str = typer.Argument(..., metavar="CONFIG.yaml", help="Sweep YAML (see below)."),
-    out: str = typer.Option(..., "--out", "-o", help="Sweep folder (rerun the command to resume)."),
+    out: str = options.out_option("Sweep folder (rerun the command to resume)."),
     set_: list[str] = options.set_option(
         "TrainConfig", "learner.buffer_size=4096", ", for every cell"
     ),
-    backend: str = typer.Option(
+    backend: SweepBackend = typer.Option(
         "local",
         "--backend",
         help="local (cells in worker processes, see --workers) or ray (Ray Tune trials; "

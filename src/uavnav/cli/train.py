@@ -28,7 +28,7 @@ def train(
     ),
     seeds: int | None = options.seeds_option(len(field_default(TrainConfig, "seeds"))),
     episodes: int | None = options.episodes_option(field_default(TrainConfig, "episodes")),
-    out: str = typer.Option(..., "--out", "-o", help="Run folder to write."),
+    out: str = options.out_option("Run folder to write."),
     config: str | None = options.config_option("TrainConfig", "train"),
     set_: list[str] = options.set_option(
         "TrainConfig", "learner.l2=1e-3", "; learner values win over the variant's switches"

@@ -19,7 +19,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple, Protocol
+from typing import Literal, NamedTuple, Protocol, get_args
 
 import numpy as np
 
@@ -30,8 +30,8 @@ from uavnav.plan.dstar_lite import DStarLite
 from uavnav.plan.replan import Replan, replan_astar
 
 #: The navigators of this module, as ``uavnav navigate --policy`` names them.
-REFERENCE_NAMES = ("dstar-lite", "replan-astar", "rule", "oracle")
 ReferenceName = Literal["dstar-lite", "replan-astar", "rule", "oracle"]
+REFERENCE_NAMES: tuple[str, ...] = get_args(ReferenceName)
 
 
 class View(NamedTuple):
