@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import typer
 
 from uavnav.cli import options
 from uavnav.config import load_config
 from uavnav.errors import ConfigError
+from uavnav.plan.config import PlannerName
 from uavnav.plan.navigators import REFERENCE_NAMES
 from uavnav.runs import check_run_folder, open_run_folder
 
@@ -19,12 +20,12 @@ def fly(
     path: str = typer.Option(
         "astar",
         "--path",
-        help="astar, anyangle, an eval.json (flies every successful seed), or a navigator of "
-        f"`uavnav navigate` ({', '.join(REFERENCE_NAMES)}, or a run folder trained with a "
-        "sensor): the path it takes through a map it has never seen, one episode per --seeds, "
-        "its sensor set with --set sensor.KEY=V (a lidar by default).",
+        help=f"{', '.join(get_args(PlannerName))}, an eval.json (flies every successful seed), "
+        f"or a navigator of `uavnav navigate` ({', '.join(REFERENCE_NAMES)}, or a run folder "
+        "trained with a sensor): the path it takes through a map it has never seen, one episode "
+        "per --seeds, its sensor set with --set sensor.KEY=V (a lidar by default).",
     ),
-    out: Path = typer.Option(..., "--out", help="Run folder for flight.json, figures, exports."),
+    out: Path = options.out_option("Run folder for flight.json, figures, exports."),
     config: Path | None = options.config_option("FlightConfig", "flight"),
     overrides: list[str] = options.set_option(
         "FlightConfig",
@@ -63,7 +64,7 @@ def fly(
     # the way (a clearance the map cannot give) leaves --out as it was, --force or not.
     check_run_folder(out, to_dict(settings), kind="flight", force=force, resumable=False)
     grid = load_map(map_spec)
-    if path in ("astar", "anyangle"):
+    if path in get_args(PlannerName):
         from uavnav.plan.anyangle import anyangle
         from uavnav.plan.astar import astar
 
@@ -74,8 +75,9 @@ def fly(
     elif navigated:
         record, jobs = _navigated_paths(grid, path, navigating, seeds)
     else:
+        planners = ", ".join(get_args(PlannerName))
         raise ConfigError(
-            f"--path must be astar, anyangle, an eval.json file, a navigator "
+            f"--path must be {planners}, an eval.json file, a navigator "
             f"({', '.join(REFERENCE_NAMES)}) or a run folder, got {path!r}"
         )
     flights, runs = [], []

@@ -1,4 +1,4 @@
-"""The flags every command spells alike (--config, --set, --seeds, --episodes, --resume,
+"""The flags every command spells alike (--config, --set, --seeds, --episodes, --out, --resume,
 --force, --progress, --workers), each declared once, and what the training commands share
 behind them: the flags typed as the top config layer, and a run that can be interrupted."""
 
@@ -53,6 +53,11 @@ def episodes_option(default: int) -> typer.models.OptionInfo:
     )
 
 
+def out_option(what: str, default: Any = ...) -> typer.models.OptionInfo:
+    """``--out``/``-o``: what the command writes (``what``); required unless ``default``."""
+    return typer.Option(default, "--out", "-o", help=what)
+
+
 def resume_option() -> typer.models.OptionInfo:
     """``--resume``: continue the run a kill or a crash stopped (see :func:`resumable`)."""
     return typer.Option(False, "--resume", help="Continue the interrupted run in --out.")
@@ -91,6 +96,12 @@ def workers_or_cores(workers: int | None) -> int:
     import jax
 
     return available_cores() if jax.default_backend() == "cpu" else 1
+
+
+def note(line: str) -> None:
+    """One ``note:`` line on stderr: something the command did that the user should know of
+    (stdout keeps its JSON)."""
+    typer.echo(f"note: {line}", err=True)
 
 
 def given_run_size(seeds: int | None, episodes: int | None) -> dict[str, object]:
