@@ -150,8 +150,8 @@ def test_tight_limits_slow_the_trajectory_and_name_the_bound(paper):
 
 
 def test_config_is_validated_before_flying(paper):
-    with pytest.raises(ConfigError, match="half the smallest cell edge"):
-        fly_path(paper, astar(paper).cells, FlightConfig(clearance=0.5))
+    with pytest.raises(ConfigError, match=r"keeps at most 0\.500 m"):
+        fly_path(paper, astar(paper).cells, FlightConfig(clearance=0.6))
     with pytest.raises(ConfigError, match="airframe"):
         FlightConfig(airframe="x500")
     config = from_dict(

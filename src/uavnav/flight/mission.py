@@ -1,17 +1,18 @@
 """From a grid path to a flown trajectory: the pipeline behind ``uavnav fly``.
 
-grid path (cells) → line-of-sight pruning → metric waypoints → trapezoidal segment durations →
-minimum snap → clearance (midpoints inserted until the spline stays clear of obstacles) →
+grid path (cells) → moved off the walls and pruned to waypoints whose segments keep the clearance
+(:mod:`uavnav.flight.clear_path`) → trapezoidal segment durations → minimum snap → clearance
+(midpoints inserted until the whole spline keeps it, bounded between samples) →
 feasibility (slowed down until thrust, tilt, body rates and each rotor's thrust are within
 limits) → simulated flight, disturbed as ``FlightConfig.disturbance`` says → the ``flight.json``
 record of docs/run-folder.md, with the safety numbers: the flown samples' closest approach to any
-obstacle cell (``min_clearance_m``) against the configured clearance. :func:`monte_carlo` flies
-one trajectory under N seeded draws of the disturbance (``monte_carlo.json``).
+obstacle cell's box (``min_clearance_m``, metres) against the configured clearance.
+:func:`monte_carlo` flies one trajectory under N seeded draws of the disturbance
+(``monte_carlo.json``).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -20,15 +21,14 @@ import numpy as np
 
 from uavnav.errors import ConfigError
 from uavnav.flight.airframe import AIRFRAMES, airframe_by_name
+from uavnav.flight.clear_path import clear_waypoints
 from uavnav.flight.controller import ControllerGains
 from uavnav.flight.disturbance import DisturbanceConfig, flown_airframe
 from uavnav.flight.flatness import FeasibilityReport, FlightLimits, feasibility
 from uavnav.flight.simulate import FlightResult, flight_metrics, simulate, simulate_trials
 from uavnav.maps.geo_origin import GeoOrigin
 from uavnav.maps.grid import GridMap
-from uavnav.plan.astar import astar
-from uavnav.plan.line_of_sight import line_of_sight_m
-from uavnav.plan.waypoints import as_cells, path_length, prune_waypoints
+from uavnav.plan.waypoints import as_cells, path_length
 from uavnav.trajectory.min_snap import MinSnapTrajectory
 from uavnav.trajectory.safety import (
     StretchResult,
@@ -37,6 +37,10 @@ from uavnav.trajectory.safety import (
     stretch_until_feasible,
 )
 from uavnav.trajectory.timing import trapezoidal_durations
+
+#: Midpoints :func:`plan_trajectory` may insert to clear a spline (at least; two per waypoint
+#: on a longer path).
+CLEARANCE_INSERTIONS = 32
 
 #: Sampling rate of ``t``, ``reference`` and ``flown`` in flight.json (docs/run-folder.md).
 RECORD_RATE_HZ = 50.0
@@ -51,8 +55,9 @@ class FlightConfig:
     a_max: float = 1.0
     """Acceleration of the trapezoidal timing (m/s²); assumed."""
     clearance: float = 0.2
-    """Distance the trajectory keeps from obstacles and the map's boundary (m); below half the
-    smallest cell edge, since cell centres are that close to a neighbour's face; assumed."""
+    """Distance the trajectory keeps from the obstacle cells' boxes and the map's boundary (m),
+    at any cell size: a path nearer than that is moved off the walls, or refused where the map
+    has no room for it (:mod:`uavnav.flight.clear_path`); assumed."""
     dt: float = 0.01
     """Control period of the simulated flight (s); 100 Hz like RotorPy's examples."""
     substeps: int = 1
@@ -102,54 +107,6 @@ def _timing_limit(waypoints_m: np.ndarray, config: FlightConfig) -> str:
     return "v_max" if np.any(lengths >= config.v_max**2 / config.a_max) else "a_max"
 
 
-def _segment_clear(grid: GridMap, a: np.ndarray, b: np.ndarray, clearance_m: float) -> bool:
-    """The straight segment a→b (m) keeps ``clearance_m`` from obstacles and the map's outside:
-    exact box distances (the metric line-of-sight test), not samples along it."""
-    return line_of_sight_m(grid.occupancy, grid.cell_size, grid.origin, a, b, clearance_m)
-
-
-def clear_waypoints(grid: GridMap, path: np.ndarray, clearance_m: float) -> np.ndarray:
-    """Waypoint cells whose straight segments keep ``clearance_m`` metres from obstacles.
-
-    Starts from the line-of-sight pruning of :mod:`uavnav.plan.waypoints`, whose segments may
-    graze an obstacle's corner (its clearance is a cell inflation, none below one cell). Each
-    such segment is replaced by the cells between its ends, re-pruned greedily against the metric
-    clearance (:func:`~uavnav.plan.line_of_sight.line_of_sight_m`, exact box distances); where
-    the path has no cells in between (any-angle vertices), by the 6-connected A* path joining
-    the two ends. Steps between face-adjacent cell centres are always clear for
-    a clearance below half a cell, so this terminates.
-    """
-    pruned = prune_waypoints(grid.occupancy, path)
-    index = []
-    k = 0
-    for cell in pruned:  # positions of the pruned cells in the path (a subsequence)
-        while not np.array_equal(path[k], cell):
-            k += 1
-        index.append(k)
-    out = [pruned[0]]
-    for i, j in itertools.pairwise(index):
-        a, b = path[i], path[j]
-        if _segment_clear(grid, grid.to_metric(a), grid.to_metric(b), clearance_m):
-            out.append(b)
-            continue
-        if j > i + 1:
-            sub = path[i : j + 1]
-        else:
-            sub = astar(grid.replace(start=tuple(a), goal=tuple(b))).cells
-        start = 0
-        while start < len(sub) - 1:
-            nxt = start + 1
-            for cand in range(len(sub) - 1, start + 1, -1):
-                if _segment_clear(
-                    grid, grid.to_metric(sub[start]), grid.to_metric(sub[cand]), clearance_m
-                ):
-                    nxt = cand
-                    break
-            out.append(sub[nxt])
-            start = nxt
-    return np.array(out, dtype=np.int64)
-
-
 def _resample(times: np.ndarray, values: np.ndarray, rate_hz: float) -> tuple[np.ndarray, ...]:
     n = math.floor(times[-1] * rate_hz + 1e-9)
     t = np.arange(n + 1) / rate_hz
@@ -172,12 +129,6 @@ class Planned(NamedTuple):
 
 def plan_trajectory(grid: GridMap, cells: object, config: FlightConfig) -> Planned:
     """Prune, smooth, clear and slow the grid path ``cells`` (K, 3) into a trajectory."""
-    half_cell = 0.5 * min(grid.cell_size)
-    if config.clearance >= half_cell:
-        raise ConfigError(
-            f"flight.clearance {config.clearance} m must be below half the smallest cell edge "
-            f"({half_cell} m) of map {grid.name!r}: cell centres are that close to obstacles"
-        )
     airframe = airframe_by_name(config.airframe)
     path = as_cells(cells, "grid path")
     waypoints_cells = clear_waypoints(grid, path, config.clearance)
@@ -192,7 +143,9 @@ def plan_trajectory(grid: GridMap, cells: object, config: FlightConfig) -> Plann
         report = feasibility(trajectory, airframe, config.limits)
         return None if report.feasible else report.active_limit
 
-    clear = ensure_clear(build, waypoints_m, grid, config.clearance)
+    # Each segment may need its own midpoints: a long path gets a budget in proportion.
+    budget = max(CLEARANCE_INSERTIONS, 2 * len(waypoints_m))
+    clear = ensure_clear(build, waypoints_m, grid, config.clearance, max_insertions=budget)
     stretched = stretch_until_feasible(clear.trajectory.time_scaled, check)
     report = feasibility(stretched.trajectory, airframe, config.limits)
     return Planned(

@@ -1,10 +1,11 @@
 """Make a smooth trajectory safe: keep it clear of obstacles, then slow it until it is flyable.
 
 A minimum-snap spline cuts corners and overshoots between waypoints, so a path that is clear as
-straight lines may not be clear as a spline. :func:`ensure_clear` samples the spline against the
-obstacles grown by a clearance (metres) and, where a segment leaves free space, adds that
-segment's straight-line midpoint as a waypoint and solves again; for a line-of-sight-pruned path
-the midpoint is free, and each insertion pulls the spline toward the chord.
+straight lines may not be clear as a spline. :func:`ensure_clear` bounds the spline's distance
+from the obstacle boxes (metres) between dense samples and, where a segment comes closer than
+the clearance, adds that segment's straight-line midpoint as a waypoint and solves again; for a
+line-of-sight-pruned path the midpoint is free, and each insertion pulls the spline toward the
+chord.
 :func:`stretch_until_feasible` slows the whole trajectory uniformly until a feasibility check
 (thrust, tilt, body rates — the flight model's business, passed in as a callback) passes.
 """
@@ -14,12 +15,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, Protocol, TypeVar
+from typing import Generic, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
 from uavnav.errors import TrajectoryError
 from uavnav.maps.grid import GridMap
+from uavnav.maps.obstacle_distance import ObstacleDistance
 from uavnav.trajectory.inputs import as_waypoints
 from uavnav.trajectory.polynomial import PiecewisePolynomial
 
@@ -41,9 +43,10 @@ Ref = TypeVar("Ref")
 class ClearanceMap:
     """Distance queries against a grid's obstacles: is a metric point at least ``clearance`` away?
 
-    Obstacles are the occupied cells as boxes (rectangular cells allowed); with
-    ``boundary_is_obstacle`` the outside of the grid counts as obstacle too (the ground, the
-    walls of the mapped volume), and a point outside the grid is always unsafe.
+    Obstacles are the occupied cells as boxes (rectangular cells allowed), measured exactly by
+    :class:`~uavnav.maps.obstacle_distance.ObstacleDistance`; with ``boundary_is_obstacle`` the
+    outside of the grid counts as obstacle too (the ground, the walls of the mapped volume), and
+    a point outside the grid is always unsafe.
     """
 
     def __init__(
@@ -55,36 +58,21 @@ class ClearanceMap:
         self.grid = grid
         self.clearance = clearance_m
         self.boundary_is_obstacle = boundary_is_obstacle
-        cell = np.asarray(grid.cell_size)
-        reach = np.ceil(clearance_m / cell).astype(int)  # cells a clearance can span per axis
-        axes = [np.arange(-k, k + 1) for k in reach]
-        self._offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        self._distance = ObstacleDistance.of(grid)
+
+    def distance(self, points: np.ndarray, upto: float = math.inf) -> np.ndarray:
+        """(n,) metres from each point to the nearest obstacle box (and, with
+        ``boundary_is_obstacle``, the grid's outside, negative beyond it), capped at ``upto``."""
+        if self.boundary_is_obstacle:
+            return self._distance.clearance(points, upto)
+        return self._distance.to_obstacles(points, upto)
 
     def is_safe(self, points: np.ndarray) -> np.ndarray:
         """(n,) bool: inside the grid and farther than the clearance from every obstacle."""
         points = np.asarray(points, dtype=float).reshape(-1, 3)
-        grid = self.grid
-        origin = np.asarray(grid.origin)
-        cell = np.asarray(grid.cell_size)
-        shape = np.array(grid.shape)
-        home = grid.to_cell(points)
-        safe = grid.is_free(home)
-        for chunk in np.array_split(np.arange(points.shape[0]), max(1, points.shape[0] // 4096)):
-            if chunk.size == 0:
-                continue
-            idx = chunk[safe[chunk]]
-            if idx.size == 0 or self.clearance == 0:
-                continue
-            cells = home[idx][:, None, :] + self._offsets[None]  # (n, K, 3)
-            inside = np.all((cells >= 0) & (cells < shape), axis=-1)
-            clipped = np.clip(cells, 0, shape - 1)
-            blocked = grid.occupancy[clipped[..., 0], clipped[..., 1], clipped[..., 2]]
-            blocked = np.where(inside, blocked, self.boundary_is_obstacle)
-            lo = origin + cells * cell
-            p = points[idx][:, None, :]
-            gap = np.maximum(np.maximum(lo - p, 0.0), p - (lo + cell))
-            near = np.einsum("nkc,nkc->nk", gap, gap) < self.clearance**2
-            safe[idx] = ~np.any(blocked & near, axis=1)
+        safe = self.grid.is_free(self.grid.to_cell(points))
+        if self.clearance > 0 and safe.any():
+            safe[safe] = self.distance(points[safe], upto=self.clearance) >= self.clearance
         return safe
 
 
@@ -98,35 +86,63 @@ def box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarr
 def obstacle_distance(grid: GridMap, points: np.ndarray) -> np.ndarray:
     """(n,) exact distance (m) from each metric point to the nearest obstacle cell, each cell a
     box of ``grid.cell_size`` from ``grid.origin``; 0 inside an obstacle, inf on a map without
-    any. The map's boundary is not an obstacle here.
+    any. The map's boundary is not an obstacle here (see
+    :class:`~uavnav.maps.obstacle_distance.ObstacleDistance` for how it stays exact)."""
+    return ObstacleDistance.of(grid).to_obstacles(points)
 
-    Exact, not sampled: a box is at least its centre's distance minus half its diagonal away and
-    at most its centre's distance, so only the boxes whose centres lie within (nearest centre +
-    half diagonal) can be nearest; those are found with a k-d tree and measured exactly.
-    """
-    from scipy.spatial import cKDTree
 
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
-    occupied = np.argwhere(grid.occupancy)
-    if occupied.size == 0:
-        return np.full(len(points), np.inf)
-    cell = np.asarray(grid.cell_size, dtype=float)
-    lo = np.asarray(grid.origin, dtype=float) + occupied * cell
-    tree = cKDTree(lo + 0.5 * cell)
-    nearest, _ = tree.query(points)
-    reach = nearest + 0.5 * float(np.linalg.norm(cell)) + 1e-12
-    out = np.empty(len(points))
-    for start in range(0, len(points), 8192):
-        part = slice(start, start + 8192)
-        candidates = tree.query_ball_point(points[part], reach[part])
-        counts = np.fromiter((len(c) for c in candidates), dtype=np.int64, count=len(candidates))
-        which = np.concatenate([np.asarray(c, dtype=np.int64) for c in candidates])
-        owner = np.repeat(np.arange(len(candidates)), counts)
-        d = box_distance(points[part][owner], lo[which], lo[which] + cell)
-        best = np.full(len(candidates), np.inf)
-        np.minimum.at(best, owner, d)
-        out[part] = best
-    return out
+def speed_bounds(position: PiecewisePolynomial) -> np.ndarray:
+    """(S,) an upper bound of the speed on each segment: the largest norm of the Bernstein
+    coefficients of its velocity (the velocity curve lies in their convex hull)."""
+    c = np.asarray(position.coefficients)  # (S, D+1, dim), ascending powers of local time
+    degree = c.shape[1] - 1
+    if degree < 1:
+        return np.zeros(position.n_segments)
+    n = degree - 1
+    m = np.arange(n + 1)
+    powers = position.durations[:, None] ** m[None, :]
+    a = (m + 1)[None, :, None] * c[:, 1:, :] * powers[:, :, None]  # velocity in s = τ/T
+    to_bernstein = np.array(
+        [[math.comb(k, j) / math.comb(n, j) if j <= k else 0.0 for j in m] for k in m]
+    )
+    b = np.einsum("kj,sjd->skd", to_bernstein, a)
+    return np.max(np.linalg.norm(b, axis=-1), axis=1) / position.durations
+
+
+class ClearanceSamples(NamedTuple):
+    """Samples of a trajectory that bound its distance from obstacles between them."""
+
+    points: np.ndarray
+    """(n, 3) positions, every segment's ends included."""
+    owner: np.ndarray
+    """(n,) the segment each sample lies on."""
+    step: np.ndarray
+    """(n,) for sample k and k+1 on one segment, a bound of the path length between them (the
+    segment's speed bound × the time step); 0 for the last sample of a segment."""
+
+
+def clearance_samples(position: PiecewisePolynomial, spacing: float) -> ClearanceSamples:
+    """Samples at most ``spacing`` metres of path apart, by each segment's speed bound
+    (:func:`speed_bounds`): a vehicle on the spline between two samples ``d_k`` and ``d_k+1``
+    from the nearest obstacle is never nearer than ``(d_k + d_k+1 − step_k) / 2``."""
+    bounds = speed_bounds(position)
+    points, owners, steps = [], [], []
+    for i in range(position.n_segments):
+        t0, t1 = position.breakpoints[i], position.breakpoints[i + 1]
+        n = max(1, math.ceil(bounds[i] * (t1 - t0) / spacing))
+        points.append(position.evaluate(np.linspace(t0, t1, n + 1)))
+        owners.append(np.full(n + 1, i))
+        step = np.full(n + 1, bounds[i] * (t1 - t0) / n)
+        step[-1] = 0.0
+        steps.append(step)
+    return ClearanceSamples(np.concatenate(points), np.concatenate(owners), np.concatenate(steps))
+
+
+def interval_clearance(samples: ClearanceSamples, distance: np.ndarray) -> np.ndarray:
+    """(n,) a lower bound of the distance from obstacles on the spline from sample k to k+1
+    (the last sample of a segment: its own distance), given each sample's ``distance``."""
+    nxt = np.append(distance[1:], distance[-1])
+    return np.where(samples.step > 0, 0.5 * (distance + nxt - samples.step), distance)
 
 
 def sample_segments(
@@ -166,16 +182,19 @@ def ensure_clear(
     grid: GridMap,
     clearance_m: float,
     max_insertions: int = 32,
-    spacing_fraction: float = 0.25,
+    spacing_fraction: float = 0.02,
     boundary_is_obstacle: bool = True,
 ) -> ClearResult[Traj]:
     """Solve ``build(waypoints)`` and insert segment midpoints until the trajectory is clear.
 
     ``build`` maps (N, 3) metric waypoints to a solved trajectory (it picks the durations, e.g.
-    from :func:`~uavnav.trajectory.timing.trapezoidal_durations`). Samples are at most
-    ``spacing_fraction`` × the smallest cell edge apart. Raises :class:`TrajectoryError` naming
-    the segment and the point when a midpoint to insert is itself unsafe (the straight line is
-    not clear) or when ``max_insertions`` midpoints did not clear it.
+    from :func:`~uavnav.trajectory.timing.trapezoidal_durations`). The check is of the whole
+    curve, not only of samples: samples are at most ``spacing_fraction`` × the clearance (× the
+    smallest cell edge for a clearance of 0) of path apart (:func:`clearance_samples`), and an
+    interval passes only when its lower bound (:func:`interval_clearance`) is at least the
+    clearance; the bound gives away at most half the spacing. Raises :class:`TrajectoryError`
+    naming the segment and the point when a midpoint to insert is itself unsafe (the straight
+    line is not clear) or when ``max_insertions`` midpoints did not clear it.
     """
     if not (0 < spacing_fraction <= 1):
         raise TrajectoryError(f"spacing_fraction must be in (0, 1], got {spacing_fraction}")
@@ -194,20 +213,24 @@ def ensure_clear(
             f"waypoint {i} {w[i].tolist()} (cell {grid.to_cell(w[i]).tolist()}) is within "
             f"{clearance_m} m of an obstacle or outside the grid"
         )
-    spacing = spacing_fraction * min(grid.cell_size)
+    spacing = spacing_fraction * (field.clearance or min(grid.cell_size))
     inserted = 0
     while True:
         traj = build(w)
         used = np.asarray(traj.waypoints, dtype=float)
-        points, owner = sample_segments(traj.position, spacing)
-        bad = ~field.is_safe(points)
+        samples = clearance_samples(traj.position, spacing)
+        distance = field.distance(samples.points, upto=field.clearance + spacing)
+        low = interval_clearance(samples, distance)
+        bad = (low < field.clearance) | (low <= 0)
         if not bad.any():
             return ClearResult(trajectory=traj, waypoints=used, insertions=inserted)
+        owner = samples.owner
         segments = np.unique(owner[bad])
         first = int(np.flatnonzero(bad)[0])
         where = (
             f"segment {int(owner[first])} (waypoints {used[owner[first]].tolist()} → "
-            f"{used[owner[first] + 1].tolist()}) leaves free space at {points[first].tolist()}"
+            f"{used[owner[first] + 1].tolist()}) comes within {max(float(low[first]), 0.0):.4f} m "
+            f"of an obstacle or the map's edge near {samples.points[first].tolist()}"
         )
         if inserted + segments.size > max_insertions:
             raise TrajectoryError(
