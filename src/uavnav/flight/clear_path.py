@@ -76,10 +76,10 @@ def dense_path(grid: GridMap, path: np.ndarray) -> np.ndarray:
 def _refuse(
     grid: GridMap, path: np.ndarray, first: int, last: int, clearance_m: float, best: float
 ) -> ConfigError:
-    centre = np.round(grid.to_metric(path[(first + last) // 2]), 3).tolist()
+    middle = np.round(grid.to_metric(path[(first + last) // 2]), 3).tolist()
     return ConfigError(
         f"flight.clearance {clearance_m} m cannot be kept along the path at cells {first}–{last} "
-        f"({_cell(path[first])} … {_cell(path[last])}, around {centre} m on map {grid.name!r}): "
+        f"({_cell(path[first])} … {_cell(path[last])}, middle {middle} m, on map {grid.name!r}): "
         f"the free space there keeps at most {best:.3f} m from obstacles and the map's edge; "
         f"lower flight.clearance to {math.floor(best * 1000) / 1000} m or less, or fly a path "
         "with more room"
