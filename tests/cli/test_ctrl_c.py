@@ -46,6 +46,32 @@ def test_a_ctrl_c_during_a_gc_callback_is_not_lost(tmp_path: Path, python_sigint
     assert fired
 
 
+def test_a_ctrl_c_swallowed_in_a_weakref_callback_is_sent_again(
+    tmp_path: Path, python_sigint
+) -> None:
+    """The handler raises in a weakref callback, where Python prints "Exception ignored" and
+    goes on: the run must still stop (found after the report's tests left such callbacks)."""
+    import weakref
+
+    class Thing:
+        pass
+
+    fired: list[int] = []
+
+    def callback(ref: object) -> None:
+        fired.append(1)
+        signal.raise_signal(signal.SIGINT)  # the handler runs here, inside the callback
+
+    with pytest.raises(RunInterrupted), options.resumable(tmp_path):
+        thing = Thing()
+        keep = weakref.ref(thing, callback)
+        del thing  # the callback runs now, and swallows what the handler raises in it
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:  # the run going on, had the Ctrl-C been lost
+            time.sleep(0.01)
+    assert fired and keep() is None
+
+
 #: ``uavnav train`` with Ctrl-C sent from inside JAX, when the training's first backend compile
 #: ends (the 12 s into a run where it used to end in a segmentation fault).
 INTERRUPT_IN_FIRST_COMPILE = """

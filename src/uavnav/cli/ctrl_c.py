@@ -5,7 +5,10 @@ or break it: a garbage-collector callback (JAX registers one; Python prints "Exc
 and the run goes on to its end), and JAX's own code (a compile unwound half-way left XLA in a
 state that crashed the interpreter's exit, exit 139, about one time in three when Ctrl-C came
 during a run's first compile). There the handler sends the signal again a moment later, until
-it lands in uavnav's code. Before :func:`armed` (the console script still importing its
+it lands in uavnav's code. Other places swallow it too (a weakref callback or a ``__del__`` that
+the collector runs; Python prints "Exception ignored" for those as well), so every
+KeyboardInterrupt the handler raises is also checked: unless :func:`armed` has seen it a moment
+later, the signal is sent again. Before :func:`armed` (the console script still importing its
 modules) a Ctrl-C is kept and raised as the command starts.
 """
 
@@ -26,6 +29,8 @@ RETRY_S = 0.05
 _armed = 0
 _early = False
 _pending = False
+_delivered = True
+"""Whether the last KeyboardInterrupt the handler raised reached :func:`armed`."""
 
 
 def _waits(frame: FrameType | None) -> bool:
@@ -47,14 +52,28 @@ def _waits(frame: FrameType | None) -> bool:
 def handler(signum: int, frame: FrameType | None) -> None:
     """SIGINT: KeyboardInterrupt in uavnav's code; the same signal again a moment later where
     it would be lost or unsafe; kept for :func:`armed` while the console script starts."""
-    global _pending
+    global _pending, _delivered
     if _armed == 0 and _early:
         _pending = True
         return
     if _waits(frame):
-        threading.Timer(RETRY_S, signal.raise_signal, (signal.SIGINT,)).start()
+        _later(signal.raise_signal, signal.SIGINT)
         return
+    _delivered = False
+    _later(_unless_delivered)
     raise KeyboardInterrupt
+
+
+def _later(call: object, *args: object) -> None:
+    timer = threading.Timer(RETRY_S, call, args)  # type: ignore[arg-type]
+    timer.daemon = True  # never holds an exiting interpreter
+    timer.start()
+
+
+def _unless_delivered() -> None:
+    """The signal again when the last KeyboardInterrupt was swallowed on its way out."""
+    if _armed and not _delivered:
+        signal.raise_signal(signal.SIGINT)
 
 
 def install_early() -> None:
@@ -70,7 +89,7 @@ def install_early() -> None:
 def armed() -> Iterator[None]:
     """:func:`handler` while a command runs (where Python's own handler was, in the main
     thread); a Ctrl-C kept since the console script started is raised on entry."""
-    global _armed, _pending
+    global _armed, _pending, _delivered
     main = threading.current_thread() is threading.main_thread()
     before = signal.getsignal(signal.SIGINT)
     ours = main and before in (signal.default_int_handler, handler)
@@ -82,6 +101,9 @@ def armed() -> Iterator[None]:
             _pending = False
             raise KeyboardInterrupt
         yield
+    except KeyboardInterrupt:
+        _delivered = True
+        raise
     finally:
         if ours:
             _armed -= 1
