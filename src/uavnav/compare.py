@@ -137,15 +137,7 @@ class CompareConfig:
             try:
                 self.train_config(variant)
             except ConfigError as exc:
-                raise ConfigError(f"{variant}: {exc}{self._sensing_hint(variant)}") from None
-
-    def _sensing_hint(self, variant: str) -> str:
-        """How to compare without the planner when a sensor refuses it."""
-        if self.sensor.kind == "none" or VARIANTS[variant].get("network") != "planner":
-            return ""
-        others = [v for v in self.variants if VARIANTS[v].get("network") != "planner"]
-        swap = [*others, f"{variant}-no-planner"] if f"{variant}-no-planner" in VARIANTS else others
-        return f"; compare without it: --variants {','.join(swap)}"
+                raise ConfigError(f"{variant}: {exc}") from None
 
     def _refuse_shadowed(self) -> None:
         """A per-learner block that gives every field (as a run's config.yaml records it) lies

@@ -58,17 +58,27 @@ def learned_parameters(config: TrainConfig, grid_shape: tuple[int, int, int]) ->
     its parameter pytree (``jax.eval_shape`` of the init, so nothing is computed)."""
     width = network_input_size(config, grid_shape)
     shapes = jax.eval_shape(
-        lambda key: init_network(key, config.learner, width), jax.random.PRNGKey(0)
+        lambda key: init_network(key, config.learner, width, config.sensor.kind != "none"),
+        jax.random.PRNGKey(0),
     )
     return sum(math.prod(leaf.shape) for leaf in jax.tree.leaves(shapes))
+
+
+def _sensing(config: TrainConfig) -> bool:
+    return config.sensor.kind != "none"
 
 
 def _network(config: TrainConfig, grid_shape: tuple[int, int, int]) -> str:
     lcfg = config.learner
     if lcfg.network == "planner":
         k = lcfg.plan_kernel
+        what = (
+            "the belief map (unknown cells a channel of their own)"
+            if _sensing(config)
+            else "the map"
+        )
         return (
-            f"value-iteration network: a {k}×{k}×{k} convolution of the map gives each cell a "
+            f"value-iteration network: a {k}×{k}×{k} convolution of {what} gives each cell a "
             f"reward and a continuation κ, then {lcfg.plan_iterations} sweeps of value iteration"
         )
     widths = (network_input_size(config, grid_shape), *lcfg.hidden, 6)
@@ -78,6 +88,8 @@ def _network(config: TrainConfig, grid_shape: tuple[int, int, int]) -> str:
 def _observation(config: TrainConfig) -> str:
     obs = config.observation
     if config.learner.network == "planner":
+        if _sensing(config):
+            return "none: the planner reads the whole belief map (the observation is ignored)"
         return "none: the planner reads the whole map (the observation is ignored)"
     if obs.kind == "coords":
         return "coords: the cell's coordinates"
@@ -104,7 +116,15 @@ def _replay(config: TrainConfig) -> str:
 def _built_in(config: TrainConfig) -> tuple[str, ...]:
     lcfg, obs = config.learner, config.observation
     out: list[str] = []
-    if lcfg.network == "planner":
+    if lcfg.network == "planner" and _sensing(config):
+        out += [
+            "the belief map: the planner reads every cell's believed occupancy and whether it "
+            "was ever seen, the goal cell and the grid's edge (a plan on the belief every step)",
+            "transitions: the six moves, as convolutions (where each move leads)",
+            f"planning: the Bellman backup max over the six moves, {lcfg.plan_iterations} "
+            "sweeps of value iteration",
+        ]
+    elif lcfg.network == "planner":
         out += [
             "the map: the planner reads every cell's occupancy, the goal cell and the grid's edge",
             "transitions: the six moves, as convolutions (where each move leads)",

@@ -360,8 +360,8 @@ class TrainConfig:
         self._check_sensing()
 
     def _check_sensing(self) -> None:
-        """A sensor needs a belief observation and a network that does not read the true map;
-        a belief observation needs a sensor."""
+        """A sensor needs a belief observation (the planner plans on the belief map itself,
+        :mod:`uavnav.learn.belief_planner`); a belief observation needs a sensor."""
         kind, obs = self.sensor.kind, self.observation.kind
         if kind == "none":
             if self.observation.reads_belief:
@@ -375,13 +375,6 @@ class TrainConfig:
                 f"with sensor.kind {kind!r} the map is unknown, so observation.kind {obs!r} (which "
                 "reads the true map) would leak it: set observation.kind=belief_patch or "
                 "belief_grid"
-            )
-        assert self.learner is not None
-        if self.learner.network == "planner":
-            raise ConfigError(
-                f"learner.network=planner (the {self.variant!r} learner here) plans on the whole "
-                "TRUE map; with a sensor it would see what the sensor has not: set "
-                "learner.network=mlp (e.g. --variant proposed-plus-no-planner)"
             )
 
 

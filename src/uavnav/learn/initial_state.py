@@ -66,9 +66,10 @@ def initial_state(
     lcfg, mcfg = config.learner, config.mdp
     n_maps = bank.occupancy.shape[0]
     grid_shape = tuple(int(s) for s in bank.occupancy.shape[1:])
-    planner = lcfg.network == "planner"
+    sensing = config.sensor.kind != "none"
+    planner = lcfg.network == "planner" and not sensing  # on a belief it keeps no value maps
     k_net, k_map, k_run = jax.random.split(key, 3)
-    params = init_network(k_net, lcfg, obs_size)
+    params = init_network(k_net, lcfg, obs_size, sensing)
     if lcfg.optimistic_init:  # every Q starts near the best return the MDP can pay
         last = params[-1]
         high = jnp.float32(return_bounds(mcfg, lcfg, grid_shape)[1])  # type: ignore[arg-type]

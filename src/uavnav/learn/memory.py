@@ -66,6 +66,10 @@ def network_input_size(config: TrainConfig, grid_shape: tuple[int, ...]) -> int:
     Fourier features when they are on (the buffer stores it so, too)."""
     from uavnav.learn.networks import encoded_size
 
+    if config.learner.network == "planner" and config.sensor.kind != "none":
+        from uavnav.learn.belief_planner import input_size
+
+        return input_size(config.learner.plan_kernel)  # what the planner on a belief stores
     return encoded_size(config.observation.size(grid_shape), config.learner.input_octaves)
 
 

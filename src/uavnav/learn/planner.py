@@ -41,6 +41,9 @@ from uavnav.mdp.core import MOVES_JAX, in_grid
 
 #: Input channels of the convolution: obstacle, goal, outside the grid.
 CHANNELS = 3
+#: With a sensor (:mod:`uavnav.learn.belief_planner`) a fourth: the cell is unknown (never seen);
+#: the obstacle channel is then the belief's "believed occupied".
+BELIEF_CHANNELS = 4
 
 #: Scale of the continuation logit: a kernel weight of 1 moves κ from ½ to σ(10) ≈ 1.
 LOGIT_UNIT = 10.0
@@ -88,13 +91,14 @@ def plan_spec(learner: Any, mdp: Any) -> PlanSpec:
     )
 
 
-def init_planner(kernel: int) -> PlannerParams:
+def init_planner(kernel: int, channels: int = CHANNELS) -> PlannerParams:
     """All zeros: every cell pays 0 and half its value carries on, so every Q-value is 0 and the
     network knows nothing of obstacles or the goal until the TD targets teach it. (A linear
     convolution has no symmetry to break; a random start was measured to plan on random
-    rewards of ±140 and take thousands of updates to unlearn them.)"""
+    rewards of ±140 and take thousands of updates to unlearn them.) ``channels``: CHANNELS, or
+    BELIEF_CHANNELS for the planner on a belief map."""
     return PlannerParams(
-        jnp.zeros((kernel, kernel, kernel, CHANNELS, 2), jnp.float32),
+        jnp.zeros((kernel, kernel, kernel, channels, 2), jnp.float32),
         jnp.zeros((2,), jnp.float32),
         jnp.float32(0.0),
     )
@@ -123,26 +127,34 @@ def planner_l2(params: PlannerParams) -> jax.Array:
     return jnp.sum(params.kernel**2)
 
 
-def _terms(params: PlannerParams, out: jax.Array, spec: PlanSpec) -> tuple[jax.Array, jax.Array]:
+def kernel_terms(
+    params: PlannerParams, out: jax.Array, spec: PlanSpec
+) -> tuple[jax.Array, jax.Array]:
+    """Reward and continuation κ of the convolution's raw output ``out`` (..., 2)."""
     out = out + params.bias
     return spec.unit * out[..., 0], jax.nn.sigmoid(LOGIT_UNIT * out[..., 1])
 
 
 def cell_terms(
-    params: PlannerParams, occupancy: jax.Array, goal: jax.Array, spec: PlanSpec
+    params: PlannerParams,
+    occupancy: jax.Array,
+    goal: jax.Array,
+    spec: PlanSpec,
+    unknown: jax.Array | None = None,
 ) -> tuple[jax.Array, jax.Array]:
-    """Reward r (R, C, A) of entering each cell and its continuation κ (R, C, A) in [0, 1]."""
+    """Reward r (R, C, A) of entering each cell and its continuation κ (R, C, A) in [0, 1];
+    ``unknown`` (R, C, A) is the fourth channel of a planner on a belief map."""
     h = params.kernel.shape[0] // 2
     shape = occupancy.shape
     goal_map = jnp.zeros(shape, jnp.float32).at[goal[0], goal[1], goal[2]].set(1.0)
-    inputs = jnp.stack(
-        [
-            jnp.pad(occupancy.astype(jnp.float32), h),
-            jnp.pad(goal_map, h),
-            jnp.pad(jnp.zeros(shape, jnp.float32), h, constant_values=1.0),
-        ],
-        axis=-1,
-    )
+    channels = [
+        jnp.pad(occupancy.astype(jnp.float32), h),
+        jnp.pad(goal_map, h),
+        jnp.pad(jnp.zeros(shape, jnp.float32), h, constant_values=1.0),
+    ]
+    if unknown is not None:  # outside the grid counts as seen (it is the outside channel's)
+        channels.append(jnp.pad(unknown.astype(jnp.float32), h))
+    inputs = jnp.stack(channels, axis=-1)
     out = jax.lax.conv_general_dilated(
         inputs[None],
         params.kernel,
@@ -150,7 +162,7 @@ def cell_terms(
         padding="VALID",
         dimension_numbers=("NDHWC", "DHWIO", "NDHWC"),
     )[0]
-    return _terms(params, out, spec)
+    return kernel_terms(params, out, spec)
 
 
 def _inside_masks(shape: tuple[int, ...]) -> jax.Array:
@@ -171,7 +183,7 @@ def _shifted(entry: jax.Array) -> jax.Array:
     return jnp.stack(out)
 
 
-def _off_grid(params: PlannerParams, value: jax.Array, spec: PlanSpec) -> jax.Array:
+def off_grid_q(params: PlannerParams, value: jax.Array, spec: PlanSpec) -> jax.Array:
     """Q of a move off the grid from cells of value ``value``."""
     stay = spec.unit * params.stay
     return stay + spec.gamma * value if spec.stays else jnp.broadcast_to(stay, jnp.shape(value))
@@ -187,15 +199,19 @@ def _q_all(
 ) -> jax.Array:
     """(6, R, C, A) Q of every move from every cell, given V."""
     entry = reward + spec.gamma * carry * value
-    return jnp.where(inside, _shifted(entry), _off_grid(params, value, spec)[None])
+    return jnp.where(inside, _shifted(entry), off_grid_q(params, value, spec)[None])
 
 
 def _plan(
-    params: PlannerParams, occupancy: jax.Array, goal: jax.Array, spec: PlanSpec
+    params: PlannerParams,
+    occupancy: jax.Array,
+    goal: jax.Array,
+    spec: PlanSpec,
+    unknown: jax.Array | None = None,
 ) -> tuple[jax.Array, jax.Array]:
     """V (R, C, A) after ``spec.iterations`` sweeps from V = 0, and Q (6, R, C, A) one sweep
     further: the cell terms and move masks are computed once for both."""
-    reward, carry = cell_terms(params, occupancy, goal, spec)
+    reward, carry = cell_terms(params, occupancy, goal, spec, unknown)
     inside = _inside_masks(occupancy.shape)
 
     def sweep(value: jax.Array, _: None) -> tuple[jax.Array, None]:
@@ -206,17 +222,25 @@ def _plan(
 
 
 def value_iteration(
-    params: PlannerParams, occupancy: jax.Array, goal: jax.Array, spec: PlanSpec
+    params: PlannerParams,
+    occupancy: jax.Array,
+    goal: jax.Array,
+    spec: PlanSpec,
+    unknown: jax.Array | None = None,
 ) -> jax.Array:
     """V (R, C, A) after ``spec.iterations`` sweeps from V = 0."""
-    return _plan(params, occupancy, goal, spec)[0]
+    return _plan(params, occupancy, goal, spec, unknown)[0]
 
 
 def q_map(
-    params: PlannerParams, occupancy: jax.Array, goal: jax.Array, spec: PlanSpec
+    params: PlannerParams,
+    occupancy: jax.Array,
+    goal: jax.Array,
+    spec: PlanSpec,
+    unknown: jax.Array | None = None,
 ) -> jax.Array:
     """Q (R, C, A, 6) of every cell: the greedy policy of a whole map from one planning pass."""
-    return jnp.moveaxis(_plan(params, occupancy, goal, spec)[1], 0, -1)
+    return jnp.moveaxis(_plan(params, occupancy, goal, spec, unknown)[1], 0, -1)
 
 
 def value_maps(
@@ -252,7 +276,7 @@ def q_lookup(
     is_goal = jnp.all(cells == goal, axis=-1) & ~out_of_grid
     features = jnp.stack([occupied, is_goal, out_of_grid], axis=-1).astype(jnp.float32)
     kernel = params.kernel.reshape(-1, CHANNELS, 2)  # offsets in the order of ``offsets``
-    reward, carry = _terms(params, jnp.einsum("nof,ofk->nk", features, kernel), spec)
+    reward, carry = kernel_terms(params, jnp.einsum("nof,ofk->nk", features, kernel), spec)
     v_next = value[t[:, 0], t[:, 1], t[:, 2]]
     here = value[position[0], position[1], position[2]]
-    return jnp.where(inside, reward + spec.gamma * carry * v_next, _off_grid(params, here, spec))
+    return jnp.where(inside, reward + spec.gamma * carry * v_next, off_grid_q(params, here, spec))

@@ -18,16 +18,29 @@ import jax
 from uavnav.learn.bank import MapBank, env_params
 from uavnav.learn.config import LearnerConfig, TrainConfig
 from uavnav.learn.networks import QParams, apply_mlp, fourier_features, init_mlp, weight_l2
-from uavnav.learn.planner import init_planner, plan_spec, planner_l2, q_lookup, value_maps
+from uavnav.learn.planner import (
+    BELIEF_CHANNELS,
+    CHANNELS,
+    init_planner,
+    plan_spec,
+    planner_l2,
+    q_lookup,
+    value_maps,
+)
 from uavnav.mdp.observations import observe, pad_occupancy, patch_features
 
 
-def init_network(key: jax.Array, learner: LearnerConfig, input_size: int) -> QParams:
-    """A fresh Q-network of ``learner``: the planner's zeros, or the MLP's He-uniform layers for
-    ``input_size`` inputs (:func:`uavnav.learn.memory.network_input_size`). The one place both
-    training and the learner card (:mod:`uavnav.learn.card`, which counts its numbers) build it."""
+def init_network(
+    key: jax.Array, learner: LearnerConfig, input_size: int, sensing: bool = False
+) -> QParams:
+    """A fresh Q-network of ``learner``: the planner's zeros (with ``sensing``, the planner on a
+    belief map, whose convolution has the unknown channel too), or the MLP's He-uniform layers
+    for ``input_size`` inputs (:func:`uavnav.learn.memory.network_input_size`). The one place
+    both training and the learner card (:mod:`uavnav.learn.card`, which counts its numbers)
+    build it."""
     if learner.network == "planner":
-        return init_planner(learner.plan_kernel)  # type: ignore[return-value]
+        channels = BELIEF_CHANNELS if sensing else CHANNELS
+        return init_planner(learner.plan_kernel, channels)  # type: ignore[return-value]
     return init_mlp(key, (input_size, *learner.hidden, 6))
 
 
@@ -73,6 +86,8 @@ def q_function(config: TrainConfig, bank: MapBank) -> QFunction:
 
     planner = lcfg.network == "planner"
     spec = plan_spec(lcfg, mcfg)
+    if planner and config.sensor.kind != "none":
+        return _belief_planner(spec)
 
     def plan_values(params: QParams) -> jax.Array:
         return value_maps(params, bank.occupancy, bank.goal, spec)  # type: ignore[arg-type]
@@ -101,4 +116,33 @@ def q_function(config: TrainConfig, bank: MapBank) -> QFunction:
         of_state=q_of,
         of_batch=q_batch,
         l2=planner_l2 if planner else weight_l2,
+    )
+
+
+def _belief_planner(spec: object) -> QFunction:
+    """The planner on a belief map (:mod:`uavnav.learn.belief_planner`): what it reads is
+    planned by the world at every step (``observe`` is the world's), so its Q-values come from
+    the stored inputs alone, like the MLP's from its observation; no value maps are kept."""
+    from uavnav.learn.belief_planner import q_from_inputs
+
+    def q_of(
+        params: QParams, values: jax.Array | None, m: jax.Array, position: jax.Array, obs: jax.Array
+    ) -> jax.Array:
+        return q_from_inputs(params, obs, spec)  # type: ignore[arg-type]
+
+    def q_batch(
+        values: jax.Array | None, maps: jax.Array, positions: jax.Array
+    ) -> Callable[[QParams, jax.Array], jax.Array]:
+        return lambda p, obs: jax.vmap(lambda o: q_from_inputs(p, o, spec))(obs)  # type: ignore[arg-type]
+
+    def unplanned(m: jax.Array, position: jax.Array) -> jax.Array:
+        raise NotImplementedError("the planner on a belief reads what the world plans")
+
+    return QFunction(
+        planner=False,  # no value maps to replan at target copies
+        observe=unplanned,
+        plan_values=lambda params: None,  # type: ignore[arg-type,return-value]
+        of_state=q_of,
+        of_batch=q_batch,
+        l2=planner_l2,  # type: ignore[arg-type]
     )

@@ -19,9 +19,11 @@ import jax
 import jax.numpy as jnp
 
 from uavnav.learn.bank import MapBank
+from uavnav.learn.belief_planner import belief_q, plan_inputs, q_from_inputs
 from uavnav.learn.config import TrainConfig
 from uavnav.learn.dqn import neighbour_geometry
-from uavnav.learn.networks import fourier_features
+from uavnav.learn.networks import apply_mlp, fourier_features
+from uavnav.learn.planner import plan_spec
 from uavnav.learn.q_function import QFunction
 from uavnav.learn.tiebreak import goal_distances
 from uavnav.mdp import core, unknown
@@ -41,8 +43,9 @@ class LearnerWorld(NamedTuple):
     """(map, state, action) → the step's result, whose ``state`` is the world's next state."""
     cell: Callable[[Any], jax.Array]
     """state → the cell the learner believes it is in (int32 (3,))."""
-    observe: Callable[[jax.Array, Any], jax.Array]
-    """(map index, state) → what the network reads."""
+    observe: Callable[[jax.Array, Any, Any], jax.Array]
+    """(map index, state, target parameters) → what the network reads (the planner on a belief
+    plans it with the target parameters; every other network ignores them)."""
     geometry: Callable[[jax.Array, Any], tuple[jax.Array, jax.Array]]
     """(map index, state) → validity (6,) and goal distance (6,) of the six moves."""
 
@@ -72,7 +75,7 @@ def learner_world(
             reset=lambda params, key: core.reset(params),
             step=lambda params, state, action: core.step(params, state, action, mcfg),
             cell=lambda state: state.position,
-            observe=lambda m, state: net.observe(m, state.position),
+            observe=lambda m, state, params: net.observe(m, state.position),
             geometry=lambda m, state: neighbour_geometry(bank, m, state.position),
         )
     world = unknown.UnknownWorld(Sensor(config.sensor, cell_size), config.belief, mcfg)
@@ -85,8 +88,14 @@ def learner_world(
     def cell(state: Any) -> jax.Array:
         return unknown.estimated_cell(state, world)
 
-    def observe(m: jax.Array, state: Any) -> jax.Array:
+    planner = config.learner.network == "planner"
+    spec = plan_spec(config.learner, mcfg)
+
+    def observe(m: jax.Array, state: Any, params: Any) -> jax.Array:
         believed = occupied(state.belief, world.belief)
+        if planner:
+            known = state.belief.known
+            return plan_inputs(params, believed, known, bank.goal[m], cell(state), spec)
         obs = belief_features(believed, state.belief.known, cell(state), bank.goal[m], ocfg)
         return fourier_features(obs, octaves)
 
@@ -101,6 +110,13 @@ def learner_world(
         observe=observe,
         geometry=geometry,
     )
+
+
+def network_q(params: Any, obs: jax.Array, config: TrainConfig) -> jax.Array:
+    """Q (6,) of what :attr:`LearnerWorld.observe` gave: the MLP's, or the planner's."""
+    if config.learner.network == "planner":
+        return q_from_inputs(params, obs, plan_spec(config.learner, config.mdp))
+    return apply_mlp(params, obs)
 
 
 def with_start(params: core.EnvParams, start: jax.Array) -> core.EnvParams:
@@ -130,7 +146,6 @@ def sensing_rollouts(
     (the tie-break where the learner used it, on the belief), with the sensor noise of its key.
     The bank is the one map ``grid_params``; the network reads the belief alone."""
     from uavnav.learn.dqn import greedy_from_geometry
-    from uavnav.learn.networks import apply_mlp
 
     bank = MapBank(grid_params.occupancy[None], grid_params.start[None], grid_params.goal[None])
     lcfg, limit = config.learner, config.mdp.max_steps
@@ -140,7 +155,7 @@ def sensing_rollouts(
     def one(p: Any, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
         def body(carry: tuple, _: None) -> tuple[tuple, jax.Array]:
             state, done, steps, outcome = carry
-            q = apply_mlp(p, world.observe(zero, state))  # observe applies the features
+            q = network_q(p, world.observe(zero, state, p), config)  # observe: the features
             action = greedy_from_geometry(q, *world.geometry(zero, state), lcfg)
             result = world.step(grid_params, state, action)
             ended = result.terminated | result.truncated
@@ -170,12 +185,16 @@ class LearnedNavigator:
 
         self.name = label
         lcfg, ocfg = config.learner, config.observation
+        spec = plan_spec(lcfg, config.mdp)
 
         def act(
             blocked: jax.Array, known: jax.Array, cell: jax.Array, goal: jax.Array
         ) -> jax.Array:
-            obs = belief_features(blocked, known, cell, goal, ocfg)
-            q = q_values(params, obs, lcfg.input_octaves)
+            if lcfg.network == "planner":
+                q = belief_q(params, blocked, known, goal, cell, spec)
+            else:
+                obs = belief_features(blocked, known, cell, goal, ocfg)
+                q = q_values(params, obs, lcfg.input_octaves)
             return greedy_from_geometry(q, *believed_geometry(blocked, cell, goal), lcfg)
 
         self._act = jax.jit(act)

@@ -104,7 +104,7 @@ def make_train(
         m = ts.map_index
         envp = env_params(bank, m)
         position = world.cell(ts.env)
-        obs = world.observe(m, ts.env)
+        obs = world.observe(m, ts.env, ts.target_params)
         q = net.of_state(ts.params, ts.value_maps, m, position, obs)
         clock = ts.episode if lcfg.epsilon_unit == "episode" else ts.total_steps
         eps = epsilon_at(clock, lcfg)
@@ -137,7 +137,7 @@ def make_train(
             position=position,
             action=action,
             reward=learn_reward,
-            next_obs=world.observe(m, res.state),
+            next_obs=world.observe(m, res.state, ts.target_params),
             next_position=next_position,
             done=res.terminated,
             goal=res.outcome == core.OUTCOME_GOAL,
