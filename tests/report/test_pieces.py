@@ -11,7 +11,7 @@ from uavnav.report.learner_views import policy_cells
 from uavnav.report.markdown import to_html
 from uavnav.report.run_records import Flight
 from uavnav.report.style import EXTRA_COLORS, PALETTE, learner_color, learner_order
-from uavnav.report.voxels import exposed_faces, face_mesh, footprint_height
+from uavnav.report.voxels import exposed_faces, footprint_height, quad_mesh, unit_faces
 
 
 def _grid(cells, shape=(3, 3, 3), cell_size=1.0) -> GridMap:
@@ -26,7 +26,7 @@ def test_exposed_faces_of_one_and_two_cubes():
     assert one.shape == (6, 4, 3)
     assert one.min() == 2.0 and one.max() == 4.0  # cube [2, 4]³ in metres
     assert exposed_faces(_grid([(1, 1, 1), (1, 1, 2)])).shape == (10, 4, 3)  # shared face hidden
-    vertices, triangles = face_mesh(_grid([(1, 1, 1)]))
+    vertices, triangles = quad_mesh(unit_faces(_grid([(1, 1, 1)]).occupancy)[0])
     assert vertices.shape == (8, 3) and triangles.shape == (12, 3)
 
 

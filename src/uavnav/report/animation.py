@@ -27,6 +27,9 @@ from uavnav.report.style import ANIMATION_DPI, FIGSIZE, learner_color
 
 GRAVITY = 9.81  # m/s²
 
+#: Faces the animation draws at most: every frame draws them again.
+ANIMATION_FACES = 6_000
+
 
 def thrust_axes(flight: Flight) -> np.ndarray:
     """(n, 3) unit thrust axis at each sample: (a + g e_z)/|·|, a from finite differences."""
@@ -77,7 +80,8 @@ def write_animation(run: RunData, path: Path, config: ReportConfig | None = None
     fig = plt.figure(figsize=FIGSIZE["animation"], dpi=ANIMATION_DPI)
     ax = fig.add_subplot(1, 1, 1, projection="3d")
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.93)
-    draw_obstacles_3d(ax, grid, alpha=0.15)
+    surface = draw_obstacles_3d(ax, grid, alpha=0.15, max_faces=ANIMATION_FACES)
+    detail = f"; obstacles {surface.note()}" if surface.note() else ""
     draw_start_goal_3d(ax, grid)
     setup_axes_3d(ax, grid)
     tracks = {}
@@ -110,7 +114,7 @@ def write_animation(run: RunData, path: Path, config: ReportConfig | None = None
             arm1.set_data_3d(*pts[:2].T)
             arm2.set_data_3d(*pts[2:].T)
             artists += [trail, arm1, arm2]
-        title.set_text(f"t = {times[i]:5.1f} s  (dotted: reference, X: quadrotor)")
+        title.set_text(f"t = {times[i]:5.1f} s  (dotted: reference, X: quadrotor{detail})")
         return artists
 
     anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)

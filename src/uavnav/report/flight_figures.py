@@ -16,9 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from uavnav.maps.grid import GridMap
-
-#: Above this many obstacle cells the 3D view draws cell centres instead of voxels (speed).
-MAX_VOXELS = 4000
+from uavnav.report.scene_3d import draw_obstacles_3d
 
 
 def _name(record: dict[str, Any]) -> str:
@@ -38,14 +36,7 @@ def path_3d(grid: GridMap, records: Sequence[dict[str, Any]], path: Path) -> Pat
     """Obstacles, waypoints, reference and flown paths in 3D."""
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    occ = grid.occupancy
-    if occ.sum() <= MAX_VOXELS:
-        edges = [grid.origin[i] + np.arange(occ.shape[i] + 1) * grid.cell_size[i] for i in range(3)]
-        x, y, z = np.meshgrid(*edges, indexing="ij")
-        ax.voxels(x, y, z, occ, facecolors=(0.5, 0.5, 0.5, 0.25), edgecolor=(0.3, 0.3, 0.3, 0.2))
-    else:
-        centres = grid.to_metric(np.argwhere(occ))
-        ax.scatter(*centres.T, s=2, c="0.5", alpha=0.2)
+    surface = draw_obstacles_3d(ax, grid, alpha=0.25)
     for record in records:
         ref, flown = np.asarray(record["reference"]), np.asarray(record["flown"])
         (line,) = ax.plot(*flown.T, lw=1.8, label=f"{_name(record)} flown")
@@ -56,7 +47,8 @@ def path_3d(grid: GridMap, records: Sequence[dict[str, Any]], path: Path) -> Pat
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
-    ax.set_title(f"{grid.name}: flown (solid) and reference (dashed)")
+    detail = f"\n(obstacles {surface.note()})" if surface.note() else ""
+    ax.set_title(f"{grid.name}: flown (solid) and reference (dashed){detail}")
     ax.legend(loc="upper left", fontsize=7)
     return _save(fig, path)
 

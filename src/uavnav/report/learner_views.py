@@ -14,9 +14,10 @@ import numpy as np
 
 from uavnav.maps import MOVES
 from uavnav.report.config import ReportConfig
+from uavnav.report.level_of_detail import ObstacleSurface, obstacle_surface
 from uavnav.report.png_figure import new_figure, save_figure
 from uavnav.report.run_records import LearnerRun, RunData
-from uavnav.report.scene_3d import draw_obstacles_3d, draw_start_goal_3d, setup_axes_3d
+from uavnav.report.scene_3d import PANEL_FACES, draw_start_goal_3d, draw_surface_3d, setup_axes_3d
 from uavnav.report.style import learner_color
 
 
@@ -32,10 +33,17 @@ def policy_cells(actions: np.ndarray, path: np.ndarray, max_arrows: int) -> np.n
     return free
 
 
-def _policy_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int, cfg: ReportConfig):
+def _policy_panel(
+    ax: Any,
+    run: RunData,
+    learner: LearnerRun,
+    seed: int,
+    cfg: ReportConfig,
+    surface: ObstacleSurface,
+) -> None:
     grid, ev = run.grid, learner.evals[seed]
     color = learner_color(learner.name)
-    draw_obstacles_3d(ax, grid)
+    draw_surface_3d(ax, grid, surface)
     cells = policy_cells(ev.greedy_actions, ev.path, cfg.max_policy_arrows)
     pos = grid.to_metric(cells)
     vec = MOVES[ev.greedy_actions[tuple(cells.T)]] * np.asarray(grid.cell_size)
@@ -58,9 +66,11 @@ def _policy_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int, cfg: Re
     ax.set_title(f"Greedy policy, seed {seed}")
 
 
-def _waypoint_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int) -> None:
+def _waypoint_panel(
+    ax: Any, run: RunData, learner: LearnerRun, seed: int, surface: ObstacleSurface
+) -> None:
     grid, color = run.grid, learner_color(learner.name)
-    draw_obstacles_3d(ax, grid)
+    draw_surface_3d(ax, grid, surface)
     flight = learner.flight(seed)
     grid_path = flight.grid_path if flight else learner.evals[seed].path
     gp = grid.to_metric(grid_path)
@@ -89,9 +99,11 @@ def _waypoint_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int) -> No
     ax.set_title("Grid path and pruned waypoints")
 
 
-def _flight_panel(ax: Any, run: RunData, learner: LearnerRun, seed: int) -> None:
+def _flight_panel(
+    ax: Any, run: RunData, learner: LearnerRun, seed: int, surface: ObstacleSurface
+) -> None:
     grid, color = run.grid, learner_color(learner.name)
-    draw_obstacles_3d(ax, grid)
+    draw_surface_3d(ax, grid, surface)
     flight = learner.flight(seed)
     if flight is None:
         ax.text2D(
@@ -131,13 +143,15 @@ def plot_learner_views(
     seed = learner.representative_seed()
     fig = new_figure("views")
     axes = [fig.add_subplot(1, 3, i + 1, projection="3d") for i in range(3)]
-    _policy_panel(axes[0], run, learner, seed, cfg)
-    _waypoint_panel(axes[1], run, learner, seed)
-    _flight_panel(axes[2], run, learner, seed)
+    surface = obstacle_surface(run.grid, PANEL_FACES)  # one for the three panels
+    _policy_panel(axes[0], run, learner, seed, cfg, surface)
+    _waypoint_panel(axes[1], run, learner, seed, surface)
+    _flight_panel(axes[2], run, learner, seed, surface)
     for ax in axes:
         ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     fig.suptitle(
-        f"{name} on map '{run.grid.name}' (seed {seed}; grey boxes: obstacles)",
+        f"{name} on map '{run.grid.name}' (seed {seed}; grey boxes: obstacles"
+        f"{', ' + surface.note() if surface.note() else ''})",
         fontsize=14,
         color=learner_color(name),
     )

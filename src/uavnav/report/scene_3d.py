@@ -13,17 +13,33 @@ import numpy as np
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from uavnav.maps import GridMap
+from uavnav.report.level_of_detail import ObstacleSurface, obstacle_surface
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, START_COLOR
-from uavnav.report.voxels import exposed_faces
+
+#: Faces one 3D panel draws at most (the learner views draw three panels, so ~1 s of drawing).
+PANEL_FACES = 60_000
 
 
-def draw_obstacles_3d(ax: Any, grid: GridMap, alpha: float = 0.18) -> None:
-    """Obstacles as one semi-transparent collection of their exposed faces."""
-    quads = exposed_faces(grid)
-    if len(quads):
+def draw_obstacles_3d(
+    ax: Any, grid: GridMap, alpha: float = 0.18, max_faces: int = PANEL_FACES
+) -> ObstacleSurface:
+    """Obstacles as one semi-transparent collection of their exposed faces, within
+    ``max_faces`` (its :meth:`~ObstacleSurface.note` says when coarser cells were drawn)."""
+    surface = obstacle_surface(grid, max_faces)
+    draw_surface_3d(ax, grid, surface, alpha)
+    return surface
+
+
+def draw_surface_3d(ax: Any, grid: GridMap, surface: ObstacleSurface, alpha: float = 0.18) -> None:
+    """An obstacle surface already built (one for several panels of a figure), in metres."""
+    if len(surface.corners):
         ax.add_collection3d(
             Poly3DCollection(
-                quads, facecolor=OBSTACLE_COLOR, edgecolor="#5a5a5a", linewidth=0.2, alpha=alpha
+                surface.metric(grid),
+                facecolor=OBSTACLE_COLOR,
+                edgecolor="#5a5a5a",
+                linewidth=0.2,
+                alpha=alpha,
             )
         )
 

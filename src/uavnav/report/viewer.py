@@ -1,6 +1,8 @@
 """One self-contained HTML viewer (plotly, the library inlined, so it opens offline).
 
-Obstacles are a single Mesh3d of exposed voxel faces; each learner's grid paths and flown
+Obstacles are a single Mesh3d of exposed voxel faces, within a face budget
+(:mod:`uavnav.report.level_of_detail`) that keeps a 3.5 M-cell map's file to some tens of MB and
+the browser fluid; each learner's grid paths and flown
 trajectories share a legend group, so one click on the legend shows or hides that learner.
 """
 
@@ -13,9 +15,13 @@ import numpy as np
 import plotly.graph_objects as go
 
 from uavnav.io import atomic_path
+from uavnav.report.level_of_detail import obstacle_surface
 from uavnav.report.run_records import RunData
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, REFERENCES, learner_color
-from uavnav.report.voxels import face_mesh
+from uavnav.report.voxels import quad_mesh
+
+#: Faces the viewer holds at most (~40 bytes each in the file).
+VIEWER_FACES = 300_000
 
 
 def trace_names(run: RunData) -> list[str]:
@@ -34,12 +40,16 @@ def _path_trace(points: np.ndarray, **style: Any) -> go.Scatter3d:
     return go.Scatter3d(x=points[:, 0], y=points[:, 1], z=points[:, 2], **style)
 
 
-def build_viewer(run: RunData) -> go.Figure:
+def build_viewer(run: RunData, max_faces: int = VIEWER_FACES) -> go.Figure:
     """The 3D scene: obstacles, start/goal, references, and every learner's paths and flights."""
     grid = run.grid
     fig = go.Figure()
-    vertices, triangles = face_mesh(grid)
-    if len(vertices):
+    surface = obstacle_surface(grid, max_faces)
+    cells, triangles = quad_mesh(surface.corners)
+    if len(cells):
+        # float32 and int32: half the bytes plotly writes, still sub-micrometre on a 100 m map
+        vertices = (np.asarray(grid.origin) + cells * np.asarray(grid.cell_size)).astype(np.float32)
+        triangles = triangles.astype(np.int32)
         fig.add_trace(
             go.Mesh3d(
                 x=vertices[:, 0],
@@ -51,7 +61,7 @@ def build_viewer(run: RunData) -> go.Figure:
                 color=OBSTACLE_COLOR,
                 opacity=0.35,
                 flatshading=True,
-                name="obstacles",
+                name=f"obstacles ({surface.note()})" if surface.note() else "obstacles",
                 showlegend=True,
                 hoverinfo="skip",
             )
