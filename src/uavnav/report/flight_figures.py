@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from uavnav.maps.grid import GridMap
-from uavnav.report.scene_3d import draw_obstacles_3d
+from uavnav.report.scene_3d import draw_obstacles_3d, setup_axes_3d
 
 
 def _name(record: dict[str, Any]) -> str:
@@ -44,9 +44,7 @@ def path_3d(grid: GridMap, records: Sequence[dict[str, Any]], path: Path) -> Pat
         ax.scatter(*np.asarray(record["waypoints_m"]).T, color=line.get_color(), s=12)
     for cell, marker in ((grid.start, "o"), (grid.goal, "*")):
         ax.scatter(*grid.to_metric(np.array(cell)), marker=marker, s=80, c="k")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    setup_axes_3d(ax, grid)  # the grid's extent and proportions, as in the report's views
     detail = f"\n(obstacles {surface.note()})" if surface.note() else ""
     ax.set_title(f"{grid.name}: flown (solid) and reference (dashed){detail}")
     ax.legend(loc="upper left", fontsize=7)

@@ -37,7 +37,7 @@ def _draw_obstacles(ax: Any, surface: ObstacleSurface, altitudes: int) -> None:
             surface.corners.astype(float),
             facecolors=colours,
             edgecolors=[(0.2, 0.2, 0.2, 0.25)],
-            linewidths=0.3,
+            linewidths=0.1 if surface.merged else 0.3,  # many outlines would grey it all
             shade=True,
         )
     )

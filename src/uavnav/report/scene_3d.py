@@ -16,8 +16,8 @@ from uavnav.maps import GridMap
 from uavnav.report.level_of_detail import ObstacleSurface, obstacle_surface
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, START_COLOR
 
-#: Faces one 3D panel draws at most (the learner views draw three panels, so ~1 s of drawing).
-PANEL_FACES = 60_000
+#: Faces one 3D panel draws at most (the learner views draw three panels, ~3 s at most).
+PANEL_FACES = 120_000
 
 
 def draw_obstacles_3d(
@@ -38,7 +38,7 @@ def draw_surface_3d(ax: Any, grid: GridMap, surface: ObstacleSurface, alpha: flo
                 surface.metric(grid),
                 facecolor=OBSTACLE_COLOR,
                 edgecolor="#5a5a5a",
-                linewidth=0.2,
+                linewidth=0.05 if surface.merged else 0.2,  # many outlines would grey it all
                 alpha=alpha,
             )
         )
