@@ -1,5 +1,6 @@
-"""`uavnav compare` with a sensor: the learners train on the belief, and every learner and
-reference is flown through the sensor into navigate/NAME.json, which the report tabulates."""
+"""`uavnav compare` with a sensor: the learners train on the belief (proposed-plus's planner
+plans on it), and every learner and reference is flown through the sensor into
+navigate/NAME.json, which the report tabulates."""
 
 from __future__ import annotations
 
@@ -24,16 +25,6 @@ def _tunnel(root: Path) -> Path:
     return root / "tunnel.npz"
 
 
-def test_the_planner_is_refused_with_the_variants_that_would_run(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    argv = ["compare", str(_tunnel(tmp_path)), "--out", str(tmp_path / "r"), *SENSE]
-    line = assert_usage_error(*run_main(argv, capsys))
-    assert "proposed-plus" in line
-    assert "--variants dqn,dqn-er,dqn-rs,proposed,proposed-plus-no-planner" in line
-    assert not (tmp_path / "r").exists()
-
-
 def test_an_observation_of_the_true_map_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -54,7 +45,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "compare",
             str(_tunnel(root)),
             "--variants",
-            "proposed",
+            "proposed,proposed-plus",
             "--seeds",
             "2",
             "--episodes",
@@ -78,9 +69,16 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.slow
 def test_every_row_is_flown_through_the_sensor(run_dir: Path) -> None:
     rows = {p.stem: json.loads(p.read_text()) for p in (run_dir / "navigate").glob("*.json")}
-    assert set(rows) == {"proposed", "dstar-lite", "replan-astar", "rule", "oracle"}
+    assert set(rows) == {
+        "proposed",
+        "proposed-plus",
+        "dstar-lite",
+        "replan-astar",
+        "rule",
+        "oracle",
+    }
     for name, row in rows.items():
-        assert row["learned"] == (name == "proposed")
+        assert row["learned"] == (name in ("proposed", "proposed-plus"))
         assert [e["seed"] for e in row["episodes"]] == [0, 1]
         assert row["sensor"]["kind"] == "lidar" and row["sensor"]["dropout"] == 0.05
     # a straight tunnel: everything that does not learn flies it in the oracle's 6 steps
@@ -93,7 +91,7 @@ def test_every_row_is_flown_through_the_sensor(run_dir: Path) -> None:
 def test_a_learner_row_is_its_eval_json_episode(run_dir: Path) -> None:
     """Two implementations of the same episode: eval.json's compiled roll-out and the navigate
     loop of navigate/NAME.json fly each seed's network with the same noise, move for move."""
-    for variant in ("proposed",):
+    for variant in ("proposed", "proposed-plus"):  # the MLP and the planner on the belief
         evaluation = json.loads((run_dir / "train" / variant / "eval.json").read_text())
         row = json.loads((run_dir / "navigate" / f"{variant}.json").read_text())
         for seed, episode in zip(evaluation["seeds"], row["episodes"], strict=True):
@@ -106,7 +104,14 @@ def test_a_learner_row_is_its_eval_json_episode(run_dir: Path) -> None:
 def test_the_report_tabulates_the_rows(run_dir: Path) -> None:
     summary = json.loads((run_dir / "summary.json").read_text())
     unknown = summary["unknown_map"]
-    assert list(unknown) == ["proposed", "dstar-lite", "replan-astar", "rule", "oracle"]
+    assert list(unknown) == [
+        "proposed",
+        "proposed-plus",
+        "dstar-lite",
+        "replan-astar",
+        "rule",
+        "oracle",
+    ]
     for name, r in unknown.items():
         row = json.loads((run_dir / "navigate" / f"{name}.json").read_text())
         success = [float(e["success"]) for e in row["episodes"]]

@@ -28,8 +28,6 @@ def test_the_config_refuses_what_would_leak_or_cannot_see() -> None:
         train_config("proposed", overrides=["sensor.kind=lidar"])
     with pytest.raises(ConfigError, match="set a sensor"):
         train_config("proposed", overrides=["observation.kind=belief_patch"])
-    with pytest.raises(ConfigError, match="plans on the whole TRUE map"):
-        train_config("proposed-plus", overrides=SENSE)
     cfg = train_config("proposed-plus-no-planner", overrides=SENSE)
     assert cfg.sensor.kind == "lidar" and cfg.learner.exploring_starts
 
