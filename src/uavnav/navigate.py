@@ -10,12 +10,17 @@ The folder holds ``navigate.json`` (the resolved sensor and belief model, one re
 success, steps, the oracle's steps, collisions with the TRUE map, replans, decision time, the
 true path), ``belief_seed{K}.npz`` (the final belief: ``log_odds``, ``known``, ``shape``) and,
 with ``--scans``, every scan as ``scans/seed{K}/{step:05d}.pcd`` (:mod:`uavnav.export.pcd`).
+With ``--fly`` every episode is also flown as its map was discovered
+(:mod:`uavnav.flight.receding_horizon`, :mod:`uavnav.flight.discovered`): ``flight_seed{K}.json``
+and, with ``--trials N``, ``monte_carlo_seed{K}.json``. An episode that does not reach the goal
+is flown as far as it went (its record says so: ``episode_outcome``, ``reached_goal``).
 """
 
 from __future__ import annotations
 
 import copy
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,13 +33,16 @@ from uavnav.config import merge
 from uavnav.config.convert import to_dict
 from uavnav.errors import ConfigError
 from uavnav.export.pcd import write_scan_pcd
+from uavnav.flight.discovered import check_flyable, discovered_flight, discovered_trials
+from uavnav.flight.mission import FlightConfig
+from uavnav.flight.receding_horizon import HorizonConfig, RecedingHorizon
 from uavnav.io import atomic_path, write_json
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core, unknown
 from uavnav.mdp.belief import BeliefConfig, occupied
 from uavnav.mdp.sensor import HEADINGS, Sensor, SensorConfig
 from uavnav.plan.astar import astar
-from uavnav.plan.navigators import Navigator, View
+from uavnav.plan.navigators import Decision, Navigator, View
 
 #: Most bytes one episode's belief and scan may take before a run is refused (the belief is
 #: 5 bytes a cell; the scan's traversal about 24 bytes a cell visited per beam).
@@ -62,6 +70,11 @@ class NavigateConfig:
     """The MDP's rules; max_steps 400 (assumed: room to explore dead ends and turn back)."""
     seeds: tuple[int, ...] = (0,)
     """One episode per seed; the seed draws the sensor noise, dropout and drift."""
+    flight: FlightConfig = field(default_factory=FlightConfig)
+    """With ``--fly``: how each episode is flown as its map is discovered (the quadrotor, its
+    controller, the disturbance; ``uavnav fly``'s settings)."""
+    horizon: HorizonConfig = field(default_factory=HorizonConfig)
+    """With ``--fly``: how far one replanned segment reaches and when it is re-solved."""
 
     @classmethod
     def resolve_config(cls, data: dict[str, Any]) -> dict[str, Any]:
@@ -165,9 +178,16 @@ class World:
         return other
 
     def run(
-        self, navigator: Navigator, seed: int, oracle_steps: int, scans: Path | None
+        self,
+        navigator: Navigator,
+        seed: int,
+        oracle_steps: int,
+        scans: Path | None,
+        watch: Callable[[View, Decision, tuple[int, int, int]], None] | None = None,
     ) -> tuple[Episode, Any]:
-        """One episode of ``navigator``; the final belief (None on a known map) comes second."""
+        """One episode of ``navigator``; the final belief (None on a known map) comes second.
+        ``watch`` sees every decision with the view it was made from and the TRUE cell the
+        drone was in (a receding-horizon flight replans from them)."""
         grid = self.grid
         navigator.reset(grid.shape, grid.goal)
         times: list[float] = []
@@ -193,6 +213,8 @@ class World:
             times.append(1000 * (time.perf_counter() - start))
             replans += decision.replanned
             expansions += decision.expansions
+            if watch is not None:
+                watch(view, decision, (path[-1][0], path[-1][1], path[-1][2]))
             if decision.action < 0:
                 outcome = "stuck"
                 break
@@ -281,15 +303,26 @@ def navigate(
     *,
     scans: bool = False,
     progress: Any = None,
+    fly: bool = False,
+    trials: int = 0,
 ) -> dict[str, Any]:
-    """Run one episode per seed and write the folder's files; returns ``navigate.json``'s data."""
+    """Run one episode per seed and write the folder's files; returns ``navigate.json``'s data.
+    ``fly``: fly each episode as its map is discovered; ``trials`` > 0: also that many draws of
+    the flight's disturbance."""
     oracle_steps = astar(grid).steps
     world = World(grid, cfg)
     episodes = []
+    trial_records = []
     for seed in cfg.seeds:
         folder = out / "scans" / f"seed{seed}" if scans and not world.known_map else None
-        episode, belief = world.run(navigator, seed, oracle_steps, folder)
-        episodes.append(episode.to_json())
+        planner = RecedingHorizon(grid, navigator, cfg.flight, cfg.horizon) if fly else None
+        watch = None if planner is None else planner.watch
+        episode, belief = world.run(navigator, seed, oracle_steps, folder, watch)
+        record = episode.to_json()
+        if planner is not None:
+            planner.finish((episode.path[-1][0], episode.path[-1][1], episode.path[-1][2]))
+            record["flight"] = _fly_episode(grid, record, planner, cfg, out, trials, trial_records)
+        episodes.append(record)
         if belief is not None:
             with atomic_path(out / f"belief_seed{seed}.npz") as tmp:
                 np.savez_compressed(
@@ -309,8 +342,94 @@ def navigate(
         "summary": episode_summary(episodes),
         "episodes": episodes,
     }
+    if fly:
+        data["flight"] = {
+            "config": to_dict(cfg.flight),
+            "horizon": to_dict(cfg.horizon),
+            "summary": flight_summary(episodes, trial_records),
+        }
     write_json(out / "navigate.json", data)
     return data
+
+
+def check_flight_settings(cfg: NavigateConfig, fly: bool, overrides: list[str]) -> None:
+    """Refuse, before any work, flight settings without ``--fly`` or that ``--fly`` cannot use."""
+    given = [o for o in overrides if o.strip().startswith(("flight.", "horizon."))]
+    if given and not fly:
+        raise ConfigError(f"--set {given[0].strip()} applies to the flight: add --fly")
+    if fly:
+        check_flyable(cfg.flight)
+
+
+def _fly_episode(
+    grid: GridMap,
+    record: dict[str, Any],
+    planner: RecedingHorizon,
+    cfg: NavigateConfig,
+    out: Path,
+    trials: int,
+    trial_records: list[dict[str, Any]],
+) -> dict[str, Any]:
+    """Fly one episode's stitched reference, write its files; navigate.json's note of it."""
+    seed = record["seed"]
+    if planner.reference is None:
+        return {"flown": False, "why": "the episode never moved"}
+    label = f"{record['outcome']} episode, seed {seed}"
+    flight = discovered_flight(grid, record, planner, cfg.flight, label)
+    write_json(out / f"flight_seed{seed}.json", flight)
+    note: dict[str, Any] = {
+        "flown": True,
+        "file": f"flight_seed{seed}.json",
+        "reached_goal": flight["reached_goal"],
+        "duration_s": flight["duration_s"],
+        "replans": flight["replans"],
+        "replans_refused": flight["replans_refused"],
+        "collisions": flight["collisions"],
+        "min_clearance_m": flight["min_clearance_m"],
+        "rmse_m": flight["rmse_m"],
+    }
+    if trials:
+        mc = discovered_trials(grid, record, planner, cfg.flight, trials, label)
+        write_json(out / f"monte_carlo_seed{seed}.json", mc)
+        trial_records.append(mc)
+        note["monte_carlo"] = {
+            "file": f"monte_carlo_seed{seed}.json",
+            "trials": mc["trials"],
+            "collision_rate": mc["collision_rate"],
+            "min_clearance_m": mc["min_clearance_m"]["min"],
+        }
+    return note
+
+
+def flight_summary(
+    episodes: list[dict[str, Any]], trial_records: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """Over the flown episodes: collisions with the true map, the closest approach, replans;
+    over every Monte-Carlo trial (if any): the collision rate and min-clearance distribution."""
+    flown = [e["flight"] for e in episodes if e.get("flight", {}).get("flown")]
+    clearances = [f["min_clearance_m"] for f in flown if f["min_clearance_m"] is not None]
+    out: dict[str, Any] = {
+        "flights": len(flown),
+        "reached_goal": int(sum(f["reached_goal"] for f in flown)),
+        "flights_with_collision": int(sum(f["collisions"] > 0 for f in flown)),
+        "collisions": int(sum(f["collisions"] for f in flown)),
+        "min_clearance_m": min(clearances, default=None),
+        "replans_mean": float(np.mean([f["replans"] for f in flown])) if flown else None,
+        "replans_refused": int(sum(f["replans_refused"] for f in flown)),
+    }
+    rows = [row for mc in trial_records for row in mc["per_trial"]]
+    if rows:
+        values = np.array([r["min_clearance_m"] for r in rows if r["min_clearance_m"] is not None])
+        out["trials"] = {
+            "flights": len(rows),
+            "collision_rate": float(np.mean([r["collision"] for r in rows])),
+            "below_clearance_rate": float(np.mean([r["below_clearance"] for r in rows])),
+            "min_clearance_m": {
+                name: float(np.quantile(values, q)) if values.size else None
+                for name, q in (("min", 0.0), ("p5", 0.05), ("p50", 0.5), ("max", 1.0))
+            },
+        }
+    return out
 
 
 def episode_summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:

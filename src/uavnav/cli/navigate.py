@@ -20,10 +20,27 @@ def navigate(
         help=f"{', '.join(REFERENCE_NAMES)} (the navigators that do not learn; the oracle is A* "
         "on the true map), or a run folder trained with a sensor.",
     ),
-    out: Path = options.out_option("Run folder for navigate.json, belief_seed{K}.npz and scans/."),
+    out: Path = options.out_option(
+        "Run folder for navigate.json, belief_seed{K}.npz, scans/ and (--fly) flight_seed{K}.json."
+    ),
     seeds: int | None = options.seeds_option(1, "one episode each, its own sensor noise"),
     scans: bool = typer.Option(
         False, "--scans", help="Also write every scan as scans/seed{K}/{step:05d}.pcd."
+    ),
+    fly: bool = typer.Option(
+        False,
+        "--fly",
+        help="Also fly every episode as its map is discovered (a minimum-snap segment "
+        "re-solved from the vehicle's reference state at each new plan): flight_seed{K}.json; "
+        "--set flight.KEY=V (uavnav fly's settings, e.g. flight.disturbance.wind=3) and "
+        "horizon.KEY=V.",
+    ),
+    trials: int = typer.Option(
+        0,
+        "--trials",
+        min=0,
+        help="With --fly: also fly each episode's reference under N draws of the disturbance "
+        "(seeds flight.disturbance.seed …): monte_carlo_seed{K}.json.",
     ),
     config: Path | None = options.config_option("NavigateConfig", "navigate"),
     overrides: list[str] = options.set_option(
@@ -35,8 +52,9 @@ def navigate(
     scans at a drifting pose estimate; collisions are judged on the true map."""
     from uavnav.config import load_config
     from uavnav.config.convert import to_dict
+    from uavnav.errors import ConfigError
     from uavnav.maps import load_map
-    from uavnav.navigate import Episode, NavigateConfig, check_fits
+    from uavnav.navigate import Episode, NavigateConfig, check_fits, check_flight_settings
     from uavnav.navigate import navigate as run_navigate
     from uavnav.plan.navigators import reference_navigator
     from uavnav.runs import open_run_folder
@@ -47,6 +65,9 @@ def navigate(
     if trained is not None:  # the sensor and belief model it trained with, under what is given
         base = {"sensor": to_dict(trained.config.sensor), "belief": to_dict(trained.config.belief)}
     settings = load_config(NavigateConfig, config, overrides, given, base=base)
+    check_flight_settings(settings, fly, overrides)
+    if trials and not fly:
+        raise ConfigError("--trials flies each episode N times: add --fly")
     grid = load_map(map_spec)
     grid.require_reachable()
     check_fits(grid, settings)
@@ -72,7 +93,9 @@ def navigate(
             f"{e.collisions} collisions, {e.replans} replans, decision {mean:.2f} ms mean"
         )
 
-    data = run_navigate(grid, navigator, settings, Path(out), scans=scans, progress=report)
+    data = run_navigate(
+        grid, navigator, settings, Path(out), scans=scans, progress=report, fly=fly, trials=trials
+    )
     s = data["summary"]
     ratio = "–" if s["steps_over_oracle"] is None else f"{s['steps_over_oracle']:.3f}"
     typer.echo(
@@ -80,6 +103,21 @@ def navigate(
         f"{s['episodes']}, steps / oracle {ratio}, {s['collisions']} collisions; wrote "
         f"{Path(out) / 'navigate.json'}"
     )
+    if fly:
+        f = data["flight"]["summary"]
+        clearance = "–" if f["min_clearance_m"] is None else f"{f['min_clearance_m']:.3f} m"
+        typer.echo(
+            f"flown: {f['flights']} flight(s), {f['reached_goal']} at the goal, "
+            f"{f['flights_with_collision']} with a collision on the true map, min clearance "
+            f"{clearance}, {f['replans_mean']} replans mean ({f['replans_refused']} refused)"
+        )
+        if "trials" in f:
+            mc = f["trials"]
+            typer.echo(
+                f"Monte Carlo: {mc['flights']} flights, collision rate "
+                f"{100 * mc['collision_rate']:.1f} %, min clearance "
+                f"{mc['min_clearance_m']['min']:.3f} m (p5 {mc['min_clearance_m']['p5']:.3f})"
+            )
 
 
 def _trained_policy(policy: str) -> Any:

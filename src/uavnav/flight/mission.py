@@ -116,7 +116,9 @@ def _timing_limit(waypoints_m: np.ndarray, config: FlightConfig) -> str:
     return "v_max" if np.any(lengths >= config.v_max**2 / config.a_max) else "a_max"
 
 
-def _resample(times: np.ndarray, values: np.ndarray, rate_hz: float) -> tuple[np.ndarray, ...]:
+def resample(times: np.ndarray, values: np.ndarray, rate_hz: float) -> tuple[np.ndarray, ...]:
+    """Times every 1/``rate_hz`` s (the last one kept) and the (n, 3) values interpolated there:
+    flight.json's ``t``, ``reference`` and ``flown``."""
     n = math.floor(times[-1] * rate_hz + 1e-9)
     t = np.arange(n + 1) / rate_hz
     if times[-1] - t[-1] > 1e-9:
@@ -219,8 +221,8 @@ def _record(
     seed: int | None,
 ) -> dict[str, Any]:
     metrics = flight_metrics(result, grid.cell_size)
-    t, reference = _resample(result.times, result.reference, RECORD_RATE_HZ)
-    _, flown = _resample(result.times, np.asarray(result.states.position), RECORD_RATE_HZ)
+    t, reference = resample(result.times, result.reference, RECORD_RATE_HZ)
+    _, flown = resample(result.times, np.asarray(result.states.position), RECORD_RATE_HZ)
     stretched = planned.stretched
     active = stretched.active_bound if stretched.factor > 1.0 else None
     disturbance = config.disturbance
@@ -240,7 +242,7 @@ def _record(
         **safety_numbers(grid, result, config.clearance),
         "disturbance": None
         if not disturbance.active
-        else {"seed": disturbance.seed, **_changed(disturbance)},
+        else {"seed": disturbance.seed, **changed_disturbance(disturbance)},
         "snap_cost": float(planned.trajectory.snap_cost()),
         "peak_thrust_n": round(metrics["peak_thrust_n"], 6),
         "peak_tilt_deg": round(metrics["peak_tilt_deg"], 6),
@@ -257,7 +259,7 @@ def _record(
     }
 
 
-def _changed(disturbance: DisturbanceConfig) -> dict[str, Any]:
+def changed_disturbance(disturbance: DisturbanceConfig) -> dict[str, Any]:
     """The disturbance's fields that differ from the defaults (seed aside)."""
     from uavnav.config.convert import to_dict
 
@@ -355,7 +357,7 @@ def monte_carlo(
         "trials": len(rows),
         "seeds": seeds,
         "random": config.disturbance.random,
-        "disturbance": {"seed": first, **_changed(config.disturbance)},
+        "disturbance": {"seed": first, **changed_disturbance(config.disturbance)},
         "clearance_m": config.clearance,
         "collision_rate": float(np.mean([r["collision"] for r in rows])),
         "below_clearance_rate": float(np.mean([r["below_clearance"] for r in rows])),

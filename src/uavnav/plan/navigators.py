@@ -11,7 +11,9 @@ of every cell, its ESTIMATED cell, the goal), never the true map. Four reference
   drift does not deflect it). It is the lower bound every other row is divided by, and the one
   navigator that is handed the true map.
 
-The learned navigators of the next issue implement the same :class:`Navigator` protocol.
+The learned navigators of the next issue implement the same :class:`Navigator` protocol. A
+navigator that keeps a path (the two replanners) also says which: :func:`planned_cells`, what a
+receding-horizon flight smooths its next segment through.
 """
 
 from __future__ import annotations
@@ -99,6 +101,14 @@ class _PathFollower:
         return Decision(action, replanned, plan.expansions)
 
 
+def planned_cells(navigator: object) -> np.ndarray | None:
+    """int (K, 3) the path of the navigator's last decision, from the cell it decided in (its
+    estimated cell) to the goal; None for a navigator that keeps no path (the rule, the oracle,
+    a learner) or before its first decision."""
+    plan = getattr(navigator, "plan", None)
+    return None if plan is None else np.asarray(plan)
+
+
 class DStarLiteNavigator:
     """D* Lite (Koenig & Likhachev 2002) on the belief, unknown = free."""
 
@@ -120,6 +130,11 @@ class DStarLiteNavigator:
         self._seen = view.blocked.copy()
         return self._follow.decision(self._search.plan(view.cell), view.cell)
 
+    @property
+    def plan(self) -> np.ndarray | None:
+        """The path of the last decision (see :func:`planned_cells`)."""
+        return self._follow.previous
+
 
 class ReplanAStarNavigator:
     """A* from scratch on the belief at every decision, unknown = free."""
@@ -132,6 +147,11 @@ class ReplanAStarNavigator:
 
     def decide(self, view: View) -> Decision:
         return self._follow.decision(replan_astar(view.blocked, view.cell, self._goal), view.cell)
+
+    @property
+    def plan(self) -> np.ndarray | None:
+        """The path of the last decision (see :func:`planned_cells`)."""
+        return self._follow.previous
 
 
 class RuleNavigator:

@@ -82,12 +82,18 @@ class MinSnapTrajectory:
         initial_yaw: float = 0.0,
         order: int = 4,
         merge_tol: float = MERGE_TOL,
+        start_derivatives: np.ndarray | None = None,
     ) -> MinSnapTrajectory:
         """Solve the position spline and the yaw spline through 3D ``waypoints``.
 
         ``yaw="hold"`` keeps ``initial_yaw``; ``"velocity"`` faces the direction of travel at every
         waypoint, unwrapped and joined by a minimum-acceleration (r = 2) spline, at rest at the
         ends (its start faces the first segment).
+
+        ``start_derivatives`` (k, 3), row i derivative i+1 (velocity, acceleration, jerk for
+        r = 4), starts the spline from a moving state instead of rest: a segment re-solved from
+        where another reference is, continuous with it through derivative r − 1 (receding-horizon
+        replanning, :mod:`uavnav.flight.receding_horizon`). The end is at rest either way.
         """
         w = as_waypoints(waypoints)
         if w.shape[1] != 3:
@@ -97,7 +103,9 @@ class MinSnapTrajectory:
             raise TrajectoryError(f"yaw must be 'hold' or 'velocity', got {yaw!r}")
         if not math.isfinite(initial_yaw):
             raise TrajectoryError(f"initial_yaw must be finite (rad), got {initial_yaw}")
-        position = minimum_derivative(w, d, order=order, merge_tol=merge_tol)
+        position = minimum_derivative(
+            w, d, order=order, start_derivatives=start_derivatives, merge_tol=merge_tol
+        )
         w, d = merge_close_waypoints(w, d, merge_tol)
         if yaw == "hold":
             coeffs = np.zeros((position.n_segments, 1, 1))
@@ -139,7 +147,8 @@ class MinSnapTrajectory:
         return self.position.snap_cost()
 
     def time_scaled(self, factor: float) -> MinSnapTrajectory:
-        """The same path ``factor`` times slower (for rest-to-rest ends, still minimum snap)."""
+        """The same path ``factor`` times slower (for rest-to-rest ends, still minimum snap; a
+        moving start's derivatives shrink with it, so re-solve such a spline instead)."""
         return MinSnapTrajectory(
             position=self.position.time_scaled(factor),
             yaw_spline=self.yaw_spline.time_scaled(factor),
