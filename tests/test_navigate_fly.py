@@ -49,7 +49,7 @@ def calm(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_a_calm_flight_tracks_its_reference_and_never_collides(calm: Path) -> None:
     record = json.loads((calm / "flight_seed0.json").read_text())
-    assert FLY_KEYS <= set(record)
+    assert set(record) >= FLY_KEYS
     assert {"replans", "collisions", "segments", "reached_goal", "episode_outcome"} <= set(record)
     assert record["episode_outcome"] == "goal" and record["reached_goal"]
     assert record["collisions"] == 0 and not record["collision"]

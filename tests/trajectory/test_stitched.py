@@ -1,4 +1,4 @@
-"""A reference re-solved from a moving state: the new piece starts where the old one was, to jerk."""
+"""A reference re-solved from a moving state: the new piece starts in the old one's state."""
 
 from __future__ import annotations
 
