@@ -149,16 +149,20 @@ class RecedingHorizon:
     """The navigator whose decisions are watched (asked for its plan)."""
     flight: FlightConfig
     horizon: HorizonConfig = field(default_factory=HorizonConfig)
-    reference: StitchedReference | None = None
-    segments: list[Segment] = field(default_factory=list)
-    refused: list[dict[str, object]] = field(default_factory=list)
+    reference: StitchedReference | None = field(default=None, init=False)
+    """What the drone tracks: every segment solved so far, stitched."""
+    segments: list[Segment] = field(default_factory=list, init=False)
+    refused: list[dict[str, object]] = field(default_factory=list, init=False)
     """Segments that could not be made clear or feasible: step, reason, the error."""
-    entered_unknown: int = 0
-    _cells: list[tuple[int, int, int]] = field(default_factory=list)
-    _pending: deque[_Seen] = field(default_factory=deque)
-    _tau: float = 0.0
-    _index: int = 0
-    _last_free: np.ndarray | None = None
+    entered_unknown: int = field(default=0, init=False)
+    """Segments that had to take a next cell the belief did not know free."""
+    _cells: list[tuple[int, int, int]] = field(default_factory=list, init=False)
+    _pending: deque[_Seen] = field(default_factory=deque, init=False)
+    _tau: float = field(default=0.0, init=False)
+    """The instant the reference passed the last decision's cell (s)."""
+    _index: int = field(default=0, init=False)
+    """Where in the current segment's cells the drone is."""
+    _last_free: np.ndarray | None = field(default=None, init=False)
 
     # -- what the episode reports -------------------------------------------------------------
     def watch(self, view: View, decision: Decision, cell: tuple[int, int, int]) -> None:
