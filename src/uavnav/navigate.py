@@ -127,6 +127,8 @@ class Episode:
             "decision_ms": {
                 "mean": float(np.mean(ms)) if ms else None,
                 "max": float(np.max(ms)) if ms else None,
+                # a learned planner plans in its first decision (uavnav.learn.known_map)
+                "first": float(ms[0]) if ms else None,
             },
             "path": self.path,
         }

@@ -35,16 +35,19 @@ def test_estimate_matches_the_bytes_of_the_initial_state(variant: str) -> None:
     # the state part is the pytree, give or take its few scalars
     assert actual * 0.98 <= est["state"] <= actual * 1.02
     # the whole run: the state twice while the loop runs, plus the update's temporaries
-    assert 2 * actual <= est["total"] <= 5 * actual
-    assert est["total"] == sum(
-        est[k] for k in ("state", "loop_copy", "update", "batch", "maps", "evaluation")
-    )
+    arrays = est["total"] - est["runtime"]  # the compiled programs are not the state's
+    assert 2 * actual <= arrays <= 5 * actual
+    loop = sum(est[k] for k in ("loop_copy", "update", "batch", "step", "planning"))
+    after = est["evaluation"] + est["eval_json"]
+    assert arrays == est["maps"] + est["state"] + max(loop, after)
 
 
 def test_estimate_grows_with_seeds_buffer_and_network() -> None:
     base = train_config("proposed")
     small = training_memory_bytes(base, 3)
-    assert training_memory_bytes(base, 3, 4)["total"] == pytest.approx(4 * small["total"], 0.01)
+    four = training_memory_bytes(base, 3, 4)
+    arrays = small["total"] - small["runtime"]
+    assert four["total"] - four["runtime"] == pytest.approx(4 * arrays, 0.01)
     big = train_config("proposed", overrides=["learner.buffer_size=65536"])
     assert training_memory_bytes(big, 3)["replay"] == 4 * small["replay"]
     none = train_config("dqn")
@@ -56,13 +59,15 @@ def test_normal_runs_are_never_refused() -> None:
 
     sixteen = train_config("proposed", seeds=list(range(16)))
     est = check_training_memory(sixteen, 3, grid_shape=(10, 10, 10))
-    assert est["total"] < 100 * 2**20  # the paper's setting: well under 100 MiB
+    # the paper's setting: well under 100 MiB besides the compiled programs
+    assert est["total"] - est["runtime"] < 100 * 2**20
     gen = generalist_config(train={"seeds": list(range(16))})
     shape = gen.maps.shape
     est = check_training_memory(
         gen.train, gen.train.observation.size(shape), n_maps=gen.train_maps, grid_shape=shape
     )
-    assert est["total"] < 2**30
+    # 16 planners on 256 maps: one planning pass over all of them is most of it (750 MiB)
+    assert est["total"] - est["runtime"] < 2 * 2**30
     assert memory_limit_bytes() >= 2**30  # any machine that runs the tests
 
 

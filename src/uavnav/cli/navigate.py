@@ -18,7 +18,8 @@ def navigate(
         "--policy",
         "-p",
         help=f"{', '.join(REFERENCE_NAMES)} (the navigators that do not learn; the oracle is A* "
-        "on the true map), or a run folder trained with a sensor.",
+        "on the true map), or a `train` / `train-generalist` run folder (one trained without a "
+        "sensor needs --set sensor.kind=none: the known map).",
     ),
     out: Path = options.out_option("Run folder for navigate.json, belief_seed{K}.npz and scans/."),
     seeds: int | None = options.seeds_option(1, "one episode each, its own sensor noise"),
@@ -42,18 +43,21 @@ def navigate(
     from uavnav.runs import open_run_folder
 
     given = options.given_run_size(seeds, None)
-    trained = None if policy in REFERENCE_NAMES else _trained_policy(policy)
+    saved = None if policy in REFERENCE_NAMES else _trained_config(policy)
     base: dict[str, object] = {}
-    if trained is not None:  # the sensor and belief model it trained with, under what is given
-        base = {"sensor": to_dict(trained.config.sensor), "belief": to_dict(trained.config.belief)}
+    if saved is not None and saved.sensor.kind != "none":
+        # the sensor and belief model it trained with, under what is given
+        base = {"sensor": to_dict(saved.sensor), "belief": to_dict(saved.belief)}
     settings = load_config(NavigateConfig, config, overrides, given, base=base)
+    if saved is not None:
+        _require_its_world(policy, saved, settings)
     grid = load_map(map_spec)
     grid.require_reachable()
     check_fits(grid, settings)
-    if trained is None:
+    if saved is None:
         navigator = reference_navigator(policy, grid)
     else:
-        navigator = _learned_navigator(trained, grid, policy)
+        navigator = _learned_navigator(_trained_policy(policy), grid, policy)
     open_run_folder(
         out,
         to_dict(settings),
@@ -82,12 +86,12 @@ def navigate(
     )
 
 
-def _trained_policy(policy: str) -> Any:
-    """The networks of a run folder trained with a sensor, or a clear refusal."""
+def _trained_config(policy: str) -> Any:
+    """The TrainConfig of a ``train`` or ``train-generalist`` run folder, or a clear refusal."""
     from uavnav.errors import ConfigError
     from uavnav.learn.config import TrainConfig
     from uavnav.learn.generalist import GeneralistConfig
-    from uavnav.learn.policy import load_policy, read_run_config
+    from uavnav.learn.policy import read_run_config
     from uavnav.runs import read_manifest
 
     folder = Path(policy)
@@ -103,34 +107,54 @@ def _trained_policy(policy: str) -> Any:
             "`uavnav train` or `train-generalist` run folder)"
         )
     if kind == "train":
-        saved = read_run_config(folder / "config.yaml", TrainConfig)
-    else:
-        saved = read_run_config(folder / "config.yaml", GeneralistConfig).train
-    if saved.sensor.kind == "none":
+        return read_run_config(folder / "config.yaml", TrainConfig)
+    return read_run_config(folder / "config.yaml", GeneralistConfig).train
+
+
+def _require_its_world(policy: str, saved: Any, settings: Any) -> None:
+    """Refuse a run trained without a sensor in a world with one: its network reads the map,
+    which only the known-map world (sensor.kind none) hands it."""
+    from uavnav.errors import ConfigError
+
+    if saved.sensor.kind == "none" and settings.sensor.kind != "none":
         raise ConfigError(
             f"--policy {policy}: that run was trained without a sensor (sensor.kind none), on "
-            "the whole map; it cannot navigate a map it has not seen (train with --set "
-            "sensor.kind=lidar --set observation.kind=belief_patch)"
+            f"the whole map; it cannot navigate a map it has not seen through the "
+            f"{settings.sensor.kind} (use --set sensor.kind=none to hand it the true map, or "
+            "train with --set sensor.kind=lidar --set observation.kind=belief_patch)"
         )
-    return load_policy(folder)
+
+
+def _trained_policy(policy: str) -> Any:
+    """The networks of a finished run folder (refused when unfinished or damaged)."""
+    from uavnav.learn.policy import load_policy
+
+    return load_policy(Path(policy))
 
 
 def _learned_navigator(trained: Any, grid: Any, policy: str) -> Any:
-    """The first seed's network of a run trained with a sensor, refused on a map whose
-    observation it cannot read (belief_grid on another shape)."""
+    """The first seed's network of a run, refused on a map whose observation it cannot read
+    (one-hot or belief_grid on another shape): on the belief when it trained with a sensor, on
+    the true map when it trained without one."""
     import jax
 
     from uavnav.errors import ConfigError
+    from uavnav.learn.known_map import KnownMapNavigator
+    from uavnav.learn.memory import network_input_size
     from uavnav.learn.sensing import LearnedNavigator
 
     config = trained.config
-    want = config.observation.size(grid.shape)
-    got = int(trained.params[0].w.shape[1])
-    if got != want:
-        raise ConfigError(
-            f"--policy {policy}: its network reads {got} numbers, but observation.kind "
-            f"{config.observation.kind!r} on a {grid.shape} map gives {want}; it was trained "
-            f"on a {trained.train_shape} map"
-        )
+    label = f"{config.variant} (seed {config.seeds[0]})"
     first = jax.tree.map(lambda x: x[0], trained.params)
-    return LearnedNavigator(first, config, f"{config.variant} (seed {config.seeds[0]})")
+    if config.learner.network == "mlp":
+        want = network_input_size(config, grid.shape)
+        got = int(trained.params[0].w.shape[1])
+        if got != want:
+            raise ConfigError(
+                f"--policy {policy}: its network reads {got} numbers, but observation.kind "
+                f"{config.observation.kind!r} on a {grid.shape} map gives {want}; it was "
+                f"trained on a {trained.train_shape} map"
+            )
+    if config.sensor.kind == "none":
+        return KnownMapNavigator(first, config, label)
+    return LearnedNavigator(first, config, label)

@@ -36,18 +36,27 @@ class GreedyRollout:
     """(K, 3) visited cells, start included."""
 
 
+#: Cells whose greedy action one compiled call computes: the evaluation holds this many cells'
+#: observations and activations at a time, whatever the map's size (a 3.5 M-cell map at once
+#: was measured to take 2.0 GiB for coords and (64, 64)).
+FIELD_CHUNK = 2**18
+
+
+@partial(jax.jit, static_argnames="config")
+def _plan(params: QParams, bank: MapBank, config: TrainConfig) -> jax.Array:
+    """The planner's Q (R, C, A, 6) of every cell of the bank's only map: one plan per field."""
+    envp = env_params(bank, 0)
+    return q_map(params, envp.occupancy, envp.goal, plan_spec(config.learner, config.mdp))
+
+
 @partial(jax.jit, static_argnames="config")
 def _greedy_actions(
-    params: QParams, bank: MapBank, cells: jax.Array, config: TrainConfig
+    params: QParams, bank: MapBank, cells: jax.Array, planned: jax.Array | None, config: TrainConfig
 ) -> jax.Array:
-    """Greedy action of each cell (N, 3) of the bank's only map: compiled once per config and
-    shape, not once per seed."""
+    """Greedy action of each cell (N, 3) of the bank's only map (``planned``: the planner's Q
+    of every cell, else None): compiled once per config and shape, not once per seed."""
     envp = env_params(bank, 0)
     zero = jnp.int32(0)
-
-    planned = None
-    if config.learner.network == "planner":  # one plan for every cell
-        planned = q_map(params, envp.occupancy, envp.goal, plan_spec(config.learner, config.mdp))
 
     def act(cell: jax.Array) -> jax.Array:
         if planned is not None:
@@ -62,9 +71,18 @@ def _greedy_actions(
 
 
 def policy_field(params: QParams, grid: GridMap, config: TrainConfig) -> np.ndarray:
-    """int (R, C, A): the greedy action of every free cell, −1 on obstacles."""
-    cells = jnp.asarray(np.argwhere(np.ones(grid.shape, dtype=bool)), dtype=jnp.int32)
-    actions = np.asarray(_greedy_actions(params, map_bank(grid), cells, config))
+    """int (R, C, A): the greedy action of every free cell, −1 on obstacles; computed
+    :data:`FIELD_CHUNK` cells at a time (the last chunk padded, so one compilation serves)."""
+    bank = map_bank(grid)
+    planned = _plan(params, bank, config) if config.learner.network == "planner" else None
+    n = grid.n_cells
+    chunk = min(FIELD_CHUNK, n)
+    actions = np.empty(n, np.int64)
+    for lo in range(0, n, chunk):
+        index = np.minimum(np.arange(lo, lo + chunk), n - 1)
+        cells = np.stack(np.unravel_index(index, grid.shape), axis=-1).astype(np.int32)
+        got = np.asarray(_greedy_actions(params, bank, jnp.asarray(cells), planned, config))
+        actions[lo : lo + chunk] = got[: n - lo]
     return np.where(grid.occupancy, -1, actions.reshape(grid.shape)).astype(np.int64)
 
 

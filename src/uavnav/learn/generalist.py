@@ -188,6 +188,7 @@ def train_generalist(
         network_input_size(tcfg, shape),
         n_maps=config.train_maps,
         grid_shape=shape,
+        evaluation=False,  # a generalist is evaluated later, on held-out maps
         prefix="train.",
     )
     extra = {

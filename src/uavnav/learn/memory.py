@@ -32,6 +32,7 @@ from pathlib import Path
 
 from uavnav.errors import ConfigError
 from uavnav.learn.config import TrainConfig
+from uavnav.learn.evaluate import FIELD_CHUNK
 from uavnav.learn.replay import _FIXED_WIDTH, block_size, group_size
 
 #: Share of the machine's memory (physical, or the container's limit when lower) that the
@@ -59,6 +60,32 @@ _METRICS = 6
 #: Copies of the parameters held by one update besides the state: gradients, Adam's updates,
 #: the new parameters and moments before the ``do_update`` mask, and the masked results.
 _UPDATE_COPIES = 6
+#: Bytes per cell per map of one planning pass (:func:`uavnav.learn.planner.value_maps`): XLA's
+#: temporaries (measured with ``memory_analysis`` on CPU: 38–43 bytes on 32 k and 256 k cells)
+#: and the value map it returns.
+PLAN_BYTES_PER_CELL = 48
+#: Bytes per cell of the planner's Q of every cell (:func:`uavnav.learn.planner.q_map`: 24 of
+#: output, 35 of temporaries measured so): each seed's greedy roll-out and its action field.
+PLAN_Q_BYTES_PER_CELL = 60
+#: Bytes per cell per seed of eval.json's ``greedy_actions`` written as indented JSON: the
+#: nested list (8), its cleaned copy (8) and the encoder's chunks and text (measured: 3.55 M
+#: cells took 376 MiB over the process's memory before).
+JSON_BYTES_PER_CELL = 112
+#: Bytes per cell of the greedy action field on the host: int64 actions, the obstacle mask's
+#: result and its int64 copy.
+_FIELD_BYTES = 24
+#: Copies of a map's occupancy a bank holds: the grids, their stacked host copy, the device's.
+_MAP_COPIES = 3
+#: Bytes per cell of a map's exploring starts (:func:`uavnav.learn.bank.free_starts`): int64
+#: cells from ``argwhere``, their int32 copy, the stacked copy and the device's (3 values each).
+_STARTS_BYTES = 3 * (8 + 4 + 4 + 4)
+#: What any run takes besides its arrays: the compiled programs (training loop, roll-outs, the
+#: action field) and the compiler's own memory while it builds them. Measured: a run of 2 seeds
+#: and 2 episodes on the 10×10×10 paper map peaked 276 MiB (proposed) and 301 MiB
+#: (proposed-plus) over the interpreter with jax loaded.
+RUNTIME_BYTES = 320 * 2**20
+#: Bytes per cell of a seed's belief (log-odds float32 and the known flag).
+_BELIEF_BYTES = 5
 
 
 def network_input_size(config: TrainConfig, grid_shape: tuple[int, ...]) -> int:
@@ -117,19 +144,27 @@ def training_memory_bytes(
     *,
     n_maps: int = 1,
     grid_shape: tuple[int, int, int] | None = None,
+    evaluation: bool = True,
 ) -> dict[str, int]:
     """Estimated bytes of a run of ``config`` with observations of ``obs_size`` (module
     docstring), by part; every part covers all ``n_seeds`` (default: the config's seeds).
 
     Keys: ``parameters`` (4 copies per seed), ``replay`` (buffer rows), ``priorities``,
-    ``metrics``, ``state`` (their sum: what the training state pytree holds, give or take a
-    few scalars), ``loop_copy`` (the state again, while the loop runs), ``update`` (gradients
-    and optimiser temporaries), ``batch`` (a replayed batch and its activations), ``maps``
-    (the bank of ``n_maps`` maps of ``grid_shape``), ``evaluation`` (Q-values of every cell)
-    and ``total``.
+    ``metrics``, ``value_maps`` (the planner's V of every map, per seed), ``visits`` (count
+    bonus), ``belief`` (with a sensor), ``state`` (their sum: what the training state pytree
+    holds, give or take a few scalars), ``loop_copy`` (the state again, while the loop runs),
+    ``update`` (gradients and optimiser temporaries), ``batch`` (a replayed batch and its
+    activations), ``step`` (one step's observations), ``planning`` (the planner's sweeps over
+    the bank at a target copy), ``maps`` (the bank of ``n_maps`` maps of ``grid_shape``, its
+    host copies, padded copy and exploring starts' cells), ``evaluation`` (after training, with
+    ``evaluation``: the greedy action field of every cell, the planner's Q of every cell per
+    seed), ``eval_json`` (eval.json's action fields as JSON), ``runtime``
+    (:data:`RUNTIME_BYTES`), and ``total``: the runtime, the maps and the state, plus the larger
+    of the training loop's parts and the evaluation's.
     """
     lcfg = config.learner
     seeds = len(config.seeds) if n_seeds is None else n_seeds
+    planner = lcfg.network == "planner"
     n_params = parameter_count(obs_size, lcfg.hidden)
     width = row_width(obs_size)
     if lcfg.replay == "none":
@@ -141,34 +176,54 @@ def training_memory_bytes(
         priorities = tree * _WORD * seeds
     parameters = 4 * n_params * _WORD * seeds
     metrics = config.episodes * _METRICS * _WORD * seeds
-    state = parameters + replay + priorities + metrics
+    cells = math.prod(grid_shape) if grid_shape is not None else 0
+    value_maps = seeds * n_maps * cells * _WORD if planner else 0
+    visits = seeds * n_maps * cells * _WORD if lcfg.count_bonus else 0
+    belief = seeds * cells * _BELIEF_BYTES if config.sensor.kind != "none" else 0
+    state = parameters + replay + priorities + metrics + value_maps + visits + belief
     batch_size = lcfg.effective_batch
     layers = sum(lcfg.hidden) + _ACTIONS
     # gathered rows + unpacked fields; activations of the online forward and backward pass and
     # of the target network's forward pass
     batch = batch_size * (2 * width + 3 * layers) * _WORD * seeds
     update = _UPDATE_COPIES * n_params * _WORD * seeds
-    maps = evaluation = 0
+    step = 2 * obs_size * _WORD * seeds  # this step's observation and the next one's
+    planning = seeds * n_maps * cells * PLAN_BYTES_PER_CELL if planner else 0
+    maps = field = plan_q = eval_json = 0
     if grid_shape is not None:
-        cells = math.prod(grid_shape)
-        padded = cells
+        padded = 0
         if config.observation.kind == "patch":
             k = config.observation.patch_radius
             padded = math.prod(s + 2 * k for s in grid_shape)
-        maps = n_maps * (cells + padded + 6 * _WORD)
-        evaluation = cells * (obs_size + layers) * _WORD
-    total = 2 * state + update + batch + maps + evaluation
+        starts = _STARTS_BYTES * cells if lcfg.exploring_starts else 0
+        maps = n_maps * (_MAP_COPIES * cells + padded + starts + 6 * _WORD)
+        if evaluation:
+            chunk = min(cells, FIELD_CHUNK)
+            field = _FIELD_BYTES * cells + chunk * (obs_size + layers) * _WORD * 2
+            plan_q = seeds * cells * PLAN_Q_BYTES_PER_CELL if planner else 0
+            if config.sensor.kind == "none":
+                eval_json = seeds * cells * JSON_BYTES_PER_CELL
+    loop = state + update + batch + step + planning
+    after = field + plan_q + eval_json
+    total = RUNTIME_BYTES + maps + state + max(loop, after)
     return {
         "parameters": parameters,
         "replay": replay,
         "priorities": priorities,
         "metrics": metrics,
+        "value_maps": value_maps,
+        "visits": visits,
+        "belief": belief,
         "state": state,
         "loop_copy": state,
         "update": update,
         "batch": batch,
+        "step": step,
+        "planning": planning,
         "maps": maps,
-        "evaluation": evaluation,
+        "evaluation": field + plan_q,
+        "eval_json": eval_json,
+        "runtime": RUNTIME_BYTES,
         "total": total,
     }
 
@@ -194,6 +249,19 @@ def _seeds_text(seeds: int) -> str:
     return f"{seeds} seed" + ("" if seeds == 1 else "s")
 
 
+def _map_sized(config: TrainConfig, obs_size: int, prefix: str) -> str:
+    """A clause for an observation that grows with the map (one-hot, belief_grid), else ''."""
+    kind = config.observation.kind
+    if kind not in ("onehot", "belief_grid"):
+        return ""
+    fix = "patch" if kind == "onehot" else "belief_patch"
+    return (
+        f"; {prefix}observation.kind={kind!r} reads {_count(obs_size)} values on this map (it "
+        f"grows with the map): use {prefix}observation.kind={fix}, a fixed few values whatever "
+        "the map's size"
+    )
+
+
 def dominant_cause(
     config: TrainConfig,
     obs_size: int,
@@ -203,44 +271,81 @@ def dominant_cause(
     n_maps: int = 1,
     prefix: str = "",
 ) -> str:
-    """A sentence naming the setting behind the largest share of ``parts``."""
+    """A sentence naming the setting behind the largest share of ``parts`` and what to change."""
     lcfg = config.learner
     s = _seeds_text(n_seeds)
+    maps = f"{n_maps} map" + ("" if n_maps == 1 else "s")
     shares = {
         "network": 2 * parts["parameters"] + parts["update"],
         "replay": 2 * (parts["replay"] + parts["priorities"]),
         "metrics": 2 * parts["metrics"],
-        "batch": parts["batch"],
+        "batch": parts["batch"] + parts["step"],
+        "planner": 2 * parts["value_maps"] + parts["planning"],
+        "visits": 2 * parts["visits"],
+        "belief": 2 * parts["belief"],
         "maps": parts["maps"],
         "evaluation": parts["evaluation"],
+        "eval_json": parts["eval_json"],
     }
     top = max(shares, key=shares.__getitem__)
     size = format_bytes(shares[top])
+    grows = _map_sized(config, obs_size, prefix)
+    fewer = f"fewer seeds or a smaller {prefix}learner.hidden"
     if top == "network":
         hidden = list(lcfg.hidden)
         return (
             f"{prefix}learner.hidden={hidden} makes {_count(weight_count(obs_size, lcfg.hidden))} "
             f"weights ({size} for the online and target networks, Adam's two moments and one "
-            f"update's gradients, {s})"
+            f"update's gradients, {s}){grows}; use {fewer}"
         )
     if top == "replay":
         return (
             f"{prefix}learner.buffer_size={lcfg.buffer_size} makes {size} of replay buffer "
             f"({lcfg.buffer_size} rows × {row_width(obs_size)} float32 values, {s}, twice "
-            "while the loop runs)"
+            f"while the loop runs){grows}; use a smaller {prefix}learner.buffer_size or fewer "
+            "seeds"
         )
     if top == "metrics":
         return f"{prefix}episodes={config.episodes} makes {size} of per-episode metrics ({s})"
     if top == "batch":
         return (
-            f"{prefix}learner.batch_size={lcfg.batch_size} makes {size} of replayed batch and "
-            f"activations ({s})"
+            f"{prefix}learner.batch_size={lcfg.batch_size} makes {size} of replayed batch, "
+            f"activations and step observations ({s}){grows}; use a smaller "
+            f"{prefix}learner.batch_size"
         )
+    if top == "planner":
+        return (
+            f"{prefix}learner.network='planner' plans on every cell of every training map: "
+            f"{format_bytes(2 * parts['value_maps'])} of value maps ({maps} × {s}, twice while "
+            f"the loop runs) and {format_bytes(parts['planning'])} for one planning pass over "
+            f"them; use {prefix}learner.network=mlp with {prefix}observation.kind=patch (its "
+            "network does not grow with the map), a coarser map, fewer training maps or seeds"
+        )
+    if top == "visits":
+        return (
+            f"{prefix}learner.count_bonus=true counts visits of every cell of {maps} ({size}, "
+            f"{s}); switch it off or use fewer seeds"
+        )
+    if top == "belief":
+        return f"the belief of every cell makes {size} ({s}); use a coarser map or fewer seeds"
     if top == "maps":
-        return f"a bank of {n_maps} training maps makes {size}"
+        starts = " and their exploring starts' free cells" if lcfg.exploring_starts else ""
+        return (
+            f"a bank of {maps} of this size makes {size} (host and device copies{starts}); use "
+            f"fewer training maps or a coarser map"
+            + (f", or {prefix}learner.exploring_starts=false" if starts else "")
+        )
+    if top == "eval_json":
+        return (
+            f"eval.json's greedy action field of every cell makes {size} written as JSON "
+            f"({s}); use fewer seeds or a coarser map"
+        )
+    if grows:
+        return f"the greedy evaluation of every cell after training makes {size}{grows}"
     return (
-        f"{prefix}observation.kind={config.observation.kind!r} makes {size} to evaluate every "
-        f"cell (observations of {obs_size} values)"
+        f"the greedy evaluation of every cell after training makes {size} "
+        f"({prefix}observation.kind={config.observation.kind!r}, {s}); use fewer seeds or a "
+        "coarser map"
     )
 
 
@@ -251,14 +356,19 @@ def check_training_memory(
     *,
     n_maps: int = 1,
     grid_shape: tuple[int, int, int] | None = None,
+    evaluation: bool = True,
     prefix: str = "",
     limit: int | None = None,
 ) -> dict[str, int]:
     """Refuse (ConfigError) a run whose :func:`training_memory_bytes` total exceeds ``limit``
-    (default :func:`memory_limit_bytes`); returns the estimate. ``prefix`` is put before the
-    field names in the message (``"train."`` for a generalist config)."""
+    (default :func:`memory_limit_bytes`); returns the estimate. ``evaluation``: whether the
+    run evaluates every cell after training (``train``, ``compare``; not a generalist, and not
+    the training loop alone). ``prefix`` is put before the field names in the message
+    (``"train."`` for a generalist config)."""
     seeds = len(config.seeds) if n_seeds is None else n_seeds
-    parts = training_memory_bytes(config, obs_size, seeds, n_maps=n_maps, grid_shape=grid_shape)
+    parts = training_memory_bytes(
+        config, obs_size, seeds, n_maps=n_maps, grid_shape=grid_shape, evaluation=evaluation
+    )
     cap = memory_limit_bytes() if limit is None else limit
     if parts["total"] > cap:
         cause = dominant_cause(config, obs_size, parts, seeds, n_maps=n_maps, prefix=prefix)
@@ -270,7 +380,6 @@ def check_training_memory(
         )
         raise ConfigError(
             f"training would need an estimated {format_bytes(parts['total'])}, more than the "
-            f"limit of {format_bytes(cap)}{where}: {cause}; use a smaller {prefix}learner.hidden "
-            f"or {prefix}learner.buffer_size, or fewer seeds"
+            f"limit of {format_bytes(cap)}{where}: {cause}"
         )
     return parts

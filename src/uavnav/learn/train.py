@@ -76,6 +76,7 @@ def make_train(
         obs_size,
         n_maps=n_maps,
         grid_shape=grid_shape,  # type: ignore[arg-type]
+        evaluation=False,  # the loop's own memory; a run's caller counts its evaluation
     )
     episodes = config.episodes
     optimizer = make_optimizer(lcfg)
