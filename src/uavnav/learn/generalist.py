@@ -189,6 +189,7 @@ def train_generalist(
         n_maps=config.train_maps,
         grid_shape=shape,
         evaluation=False,  # a generalist is evaluated later, on held-out maps
+        generates_maps=True,
         prefix="train.",
     )
     extra = {

@@ -84,6 +84,10 @@ _STARTS_BYTES = 3 * (8 + 4 + 4 + 4)
 #: and 2 episodes on the 10×10×10 paper map peaked 276 MiB (proposed) and 301 MiB
 #: (proposed-plus) over the interpreter with jax loaded.
 RUNTIME_BYTES = 320 * 2**20
+#: Bytes per cell of drawing one random map (a generalist's, :func:`uavnav.maps.generate`): its
+#: draws and reachability search. Assumed from one measurement: 4 maps of 3.55 M cells peaked
+#: 180 MiB over the rest of the estimate.
+GENERATION_BYTES_PER_CELL = 64
 #: Bytes per cell of a seed's belief (log-odds float32 and the known flag).
 _BELIEF_BYTES = 5
 
@@ -145,6 +149,7 @@ def training_memory_bytes(
     n_maps: int = 1,
     grid_shape: tuple[int, int, int] | None = None,
     evaluation: bool = True,
+    generates_maps: bool = False,
 ) -> dict[str, int]:
     """Estimated bytes of a run of ``config`` with observations of ``obs_size`` (module
     docstring), by part; every part covers all ``n_seeds`` (default: the config's seeds).
@@ -197,6 +202,8 @@ def training_memory_bytes(
             padded = math.prod(s + 2 * k for s in grid_shape)
         starts = _STARTS_BYTES * cells if lcfg.exploring_starts else 0
         maps = n_maps * (_MAP_COPIES * cells + padded + starts + 6 * _WORD)
+        if generates_maps:  # a generalist draws its maps one after another
+            maps += GENERATION_BYTES_PER_CELL * cells
         if evaluation:
             chunk = min(cells, FIELD_CHUNK)
             field = _FIELD_BYTES * cells + chunk * (obs_size + layers) * _WORD * 2
@@ -357,6 +364,7 @@ def check_training_memory(
     n_maps: int = 1,
     grid_shape: tuple[int, int, int] | None = None,
     evaluation: bool = True,
+    generates_maps: bool = False,
     prefix: str = "",
     limit: int | None = None,
 ) -> dict[str, int]:
@@ -367,7 +375,13 @@ def check_training_memory(
     (``"train."`` for a generalist config)."""
     seeds = len(config.seeds) if n_seeds is None else n_seeds
     parts = training_memory_bytes(
-        config, obs_size, seeds, n_maps=n_maps, grid_shape=grid_shape, evaluation=evaluation
+        config,
+        obs_size,
+        seeds,
+        n_maps=n_maps,
+        grid_shape=grid_shape,
+        evaluation=evaluation,
+        generates_maps=generates_maps,
     )
     cap = memory_limit_bytes() if limit is None else limit
     if parts["total"] > cap:
