@@ -16,6 +16,7 @@ def _sets(*pairs: str) -> list[str]:
     return [arg for pair in pairs for arg in ("--set", pair)]
 
 
+@pytest.mark.slow  # trains three runs
 @pytest.mark.parametrize(
     ("variant", "extra"),
     [

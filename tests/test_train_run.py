@@ -93,7 +93,7 @@ def test_cli_writes_the_documented_run_folder(cli_run: Path) -> None:
 def test_cli_eval_json_has_the_documented_keys(cli_run: Path) -> None:
     grid = pillar_grid()
     ev = json.loads((cli_run / "eval.json").read_text())
-    assert set(ev) == {"variant", "map", "astar_steps", "seeds"}
+    assert set(ev) == {"variant", "switches", "map", "astar_steps", "seeds"}
     assert ev["variant"] == VARIANT and ev["astar_steps"] == 8
     assert ev["map"]["start"] == [0, 0, 0] and ev["map"]["goal"] == [3, 3, 2]
     assert [s["seed"] for s in ev["seeds"]] == [0, 1]

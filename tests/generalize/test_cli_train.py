@@ -38,7 +38,7 @@ def test_omitted_options_keep_the_generalist_defaults(captured: list[GeneralistC
 
 
 def test_given_options_win(captured: list[GeneralistConfig]) -> None:
-    _run("-n", "30", "-m", "4", "-k", "2", "-v", "dqn-er")
+    _run("-n", "30", "--train-maps", "4", "-k", "2", "-v", "dqn-er")
     (cfg,) = captured
     assert cfg.train.episodes == 30 and cfg.train_maps == 4
     assert cfg.train.seeds == (0, 1) and cfg.train.variant == "dqn-er"
