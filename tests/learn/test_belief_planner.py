@@ -120,3 +120,25 @@ def test_proposed_plus_with_a_lidar_learns_a_tunnel() -> None:
     evaluation = evaluate_seeds(cfg, state, grid)
     for seed in evaluation["seeds"]:
         assert seed["success"] and seed["steps"] == 6, seed
+
+
+def test_a_planner_started_at_the_mdp_s_rewards_flies_a_tunnel_before_any_update() -> None:
+    """``plan_init=mdp``: the untrained planner plans with the MDP's rewards, unknown cells as
+    free ones (D* Lite's assumption), so it flies the tunnel at once (from zeros every Q-value is
+    0 and only the tie-break moves it)."""
+    occ = np.ones((7, 3, 3), bool)
+    occ[:, 1, 1] = False
+    grid = GridMap(occ, start=(0, 1, 1), goal=(6, 1, 1), name="corridor")
+    steps = {}
+    for init in ("mdp", "zeros"):
+        cfg = train_config(
+            "proposed-plus",
+            overrides=[*SENSE, "mdp.max_steps=20", f"learner.plan_init={init}"],
+            seeds=(0,),
+        )
+        state = make_train(cfg, map_bank(grid), grid.cell_size).init(seed_keys(cfg.seeds))
+        seed = evaluate_seeds(cfg, state, grid)["seeds"][0]
+        steps[init] = seed["steps"] if seed["success"] else None
+        card = learner_card(cfg, grid.shape)
+        assert any("MDP's own rewards" in b for b in card.built_in) == (init == "mdp")
+    assert steps["mdp"] == 6

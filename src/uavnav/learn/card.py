@@ -58,7 +58,9 @@ def learned_parameters(config: TrainConfig, grid_shape: tuple[int, int, int]) ->
     its parameter pytree (``jax.eval_shape`` of the init, so nothing is computed)."""
     width = network_input_size(config, grid_shape)
     shapes = jax.eval_shape(
-        lambda key: init_network(key, config.learner, width, config.sensor.kind != "none"),
+        lambda key: init_network(
+            key, config.learner, width, config.sensor.kind != "none", config.mdp
+        ),
         jax.random.PRNGKey(0),
     )
     return sum(math.prod(leaf.shape) for leaf in jax.tree.leaves(shapes))
@@ -131,7 +133,10 @@ def _built_in(config: TrainConfig) -> tuple[str, ...]:
             f"planning: the Bellman backup max over the six moves, {lcfg.plan_iterations} "
             "sweeps of value iteration",
         ]
-    elif obs.kind in ("coords", "onehot"):
+    if lcfg.network == "planner" and lcfg.plan_init == "mdp":
+        unknown = " (unknown cells as free ones)" if _sensing(config) else ""
+        out.append(f"a start at the MDP's own rewards and endings{unknown}, which it then adjusts")
+    if lcfg.network != "planner" and obs.kind in ("coords", "onehot"):
         what = "the cell's coordinates" if obs.kind == "coords" else "which cell it is in"
         out.append(
             f"nothing of the map: the network reads {what} and must memorise where the "

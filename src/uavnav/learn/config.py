@@ -127,6 +127,11 @@ class LearnerConfig:
     plan_kernel: int = 1
     """Width of the planner's convolution, in cells (odd; 1: each cell's reward and
     continuation from its own contents) (assumed)."""
+    plan_init: Literal["zeros", "mdp"] = "zeros"
+    """Where the planner's parameters start: "zeros" (every cell pays 0: it knows nothing of
+    obstacles or the goal) or "mdp" (the MDP's own rewards and endings,
+    :func:`uavnav.learn.planner.mdp_params`; on a belief, unknown cells start as free cells:
+    D* Lite's assumption, which the updates may then change)."""
 
     def __post_init__(self) -> None:
         def bad(name: str, expected: str) -> ConfigError:
@@ -196,6 +201,8 @@ class LearnerConfig:
             raise bad("plan_iterations", "≥ 1")
         if self.plan_kernel < 1 or self.plan_kernel % 2 == 0:
             raise bad("plan_kernel", "an odd number ≥ 1")
+        if self.plan_init not in ("zeros", "mdp"):
+            raise bad("plan_init", "zeros or mdp")
         if self.network == "planner":
             for name, why in (
                 ("tau", "its value maps are recomputed at hard target copies (tau = 1)"),

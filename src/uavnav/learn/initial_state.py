@@ -69,7 +69,7 @@ def initial_state(
     sensing = config.sensor.kind != "none"
     planner = lcfg.network == "planner" and not sensing  # on a belief it keeps no value maps
     k_net, k_map, k_run = jax.random.split(key, 3)
-    params = init_network(k_net, lcfg, obs_size, sensing)
+    params = init_network(k_net, lcfg, obs_size, sensing, mcfg)
     if lcfg.optimistic_init:  # every Q starts near the best return the MDP can pay
         last = params[-1]
         high = jnp.float32(return_bounds(mcfg, lcfg, grid_shape)[1])  # type: ignore[arg-type]

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 
 from uavnav.learn.bank import MapBank, env_params
 from uavnav.learn.config import LearnerConfig, TrainConfig
@@ -22,16 +23,22 @@ from uavnav.learn.planner import (
     BELIEF_CHANNELS,
     CHANNELS,
     init_planner,
+    mdp_params,
     plan_spec,
     planner_l2,
     q_lookup,
     value_maps,
 )
+from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import observe, pad_occupancy, patch_features
 
 
 def init_network(
-    key: jax.Array, learner: LearnerConfig, input_size: int, sensing: bool = False
+    key: jax.Array,
+    learner: LearnerConfig,
+    input_size: int,
+    sensing: bool = False,
+    mdp: MDPConfig | None = None,
 ) -> QParams:
     """A fresh Q-network of ``learner``: the planner's zeros (with ``sensing``, the planner on a
     belief map, whose convolution has the unknown channel too), or the MLP's He-uniform layers
@@ -40,6 +47,11 @@ def init_network(
     build it."""
     if learner.network == "planner":
         channels = BELIEF_CHANNELS if sensing else CHANNELS
+        if learner.plan_init == "mdp":  # the MDP's rewards; unknown cells as free ones
+            params = mdp_params(mdp or MDPConfig(), learner.plan_kernel)
+            k = learner.plan_kernel
+            extra = jnp.zeros((k, k, k, channels - CHANNELS, 2), jnp.float32)
+            return params._replace(kernel=jnp.concatenate([params.kernel, extra], axis=3))  # type: ignore[return-value]
         return init_planner(learner.plan_kernel, channels)  # type: ignore[return-value]
     return init_mlp(key, (input_size, *learner.hidden, 6))
 
