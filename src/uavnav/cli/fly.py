@@ -142,38 +142,12 @@ def _navigated_paths(
     """navigate.json's data of one episode per seed of ``policy`` through the sensor, and the
     (label, seed, true cells, :func:`~uavnav.navigate.flown_corridor`) of those that reached
     the goal (the others are reported here)."""
-    from uavnav.cli.navigate import (
-        _learned_navigator,
-        _require_its_world,
-        _trained_config,
-        _trained_policy,
-    )
+    from uavnav.cli.navigate import policy_navigator, policy_settings
     from uavnav.config.convert import to_dict
-    from uavnav.navigate import (
-        NavigateConfig,
-        check_fits,
-        episode_summary,
-        flown_corridor,
-        run_episodes,
-    )
-    from uavnav.plan.navigators import reference_navigator
+    from uavnav.navigate import episode_summary, flown_corridor, run_episodes
 
-    saved = None if policy in REFERENCE_NAMES else _trained_config(policy)
-    base: dict[str, object] = {}
-    if saved is not None and saved.sensor.kind != "none":
-        # the sensor and belief model it trained with, under what is given
-        base = {"sensor": to_dict(saved.sensor), "belief": to_dict(saved.belief)}
-    cfg = load_config(
-        NavigateConfig, None, overrides, options.given_run_size(seeds, None), base=base
-    )
-    if saved is not None:
-        _require_its_world(policy, saved, cfg)
-    grid.require_reachable()
-    check_fits(grid, cfg)
-    if saved is None:
-        navigator = reference_navigator(policy, grid)
-    else:
-        navigator = _learned_navigator(_trained_policy(policy), grid, policy)
+    saved, cfg = policy_settings(policy, None, overrides, seeds)
+    navigator = policy_navigator(policy, saved, cfg, grid)
     ran = run_episodes(grid, navigator, cfg)
     episodes = [e.to_json() for e in ran]
     jobs: list[tuple[str, int, list[list[int]], Any]] = []

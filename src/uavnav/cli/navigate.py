@@ -51,34 +51,19 @@ def navigate(
 ) -> None:
     """Episodes of a navigator in an unknown map: it sees only its belief, built from noisy
     scans at a drifting pose estimate; collisions are judged on the true map."""
-    from uavnav.config import load_config
     from uavnav.config.convert import to_dict
     from uavnav.errors import ConfigError
     from uavnav.maps import load_map
-    from uavnav.navigate import Episode, NavigateConfig, check_fits, check_flight_settings
+    from uavnav.navigate import Episode, check_flight_settings
     from uavnav.navigate import navigate as run_navigate
-    from uavnav.plan.navigators import reference_navigator
     from uavnav.runs import open_run_folder
 
-    given = options.given_run_size(seeds, None)
-    saved = None if policy in REFERENCE_NAMES else _trained_config(policy)
-    base: dict[str, object] = {}
-    if saved is not None and saved.sensor.kind != "none":
-        # the sensor and belief model it trained with, under what is given
-        base = {"sensor": to_dict(saved.sensor), "belief": to_dict(saved.belief)}
-    settings = load_config(NavigateConfig, config, overrides, given, base=base)
+    saved, settings = policy_settings(policy, config, overrides, seeds)
     check_flight_settings(settings, fly, overrides)
     if trials and not fly:
         raise ConfigError("--trials flies each episode N times: add --fly")
-    if saved is not None:
-        _require_its_world(policy, saved, settings)
     grid = load_map(map_spec)
-    grid.require_reachable()
-    check_fits(grid, settings)
-    if saved is None:
-        navigator = reference_navigator(policy, grid)
-    else:
-        navigator = _learned_navigator(_trained_policy(policy), grid, policy)
+    navigator = policy_navigator(policy, saved, settings, grid)
     open_run_folder(
         out,
         to_dict(settings),
@@ -122,6 +107,41 @@ def navigate(
                 f"{100 * mc['collision_rate']:.1f} %, min clearance "
                 f"{mc['min_clearance_m']['min']:.3f} m (p5 {mc['min_clearance_m']['p5']:.3f})"
             )
+
+
+def policy_settings(
+    policy: str, config: Path | None, overrides: list[str], seeds: int | None
+) -> tuple[Any, Any]:
+    """The TrainConfig of a run folder ``policy`` (None for a reference navigator) and the
+    NavigateConfig it navigates with: its own sensor and belief model under what is given
+    (``--config``, ``--set``, ``--seeds``); a run trained without a sensor is refused where the
+    sensor is on."""
+    from uavnav.config import load_config
+    from uavnav.config.convert import to_dict
+    from uavnav.navigate import NavigateConfig
+
+    saved = None if policy in REFERENCE_NAMES else _trained_config(policy)
+    base: dict[str, object] = {}
+    if saved is not None and saved.sensor.kind != "none":
+        base = {"sensor": to_dict(saved.sensor), "belief": to_dict(saved.belief)}
+    given = options.given_run_size(seeds, None)
+    settings = load_config(NavigateConfig, config, overrides, given, base=base)
+    if saved is not None:
+        _require_its_world(policy, saved, settings)
+    return saved, settings
+
+
+def policy_navigator(policy: str, saved: Any, settings: Any, grid: Any) -> Any:
+    """The navigator of ``policy`` on ``grid``, after the checks that need the map (a goal
+    reachable on the true map, a belief and scan that fit in memory)."""
+    from uavnav.navigate import check_fits
+    from uavnav.plan.navigators import reference_navigator
+
+    grid.require_reachable()
+    check_fits(grid, settings)
+    if saved is None:
+        return reference_navigator(policy, grid)
+    return _learned_navigator(_trained_policy(policy), grid, policy)
 
 
 def _trained_config(policy: str) -> Any:

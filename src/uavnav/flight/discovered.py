@@ -20,14 +20,14 @@ from uavnav.errors import ConfigError
 from uavnav.flight.airframe import airframe_by_name
 from uavnav.flight.mission import (
     RECORD_RATE_HZ,
-    TRIAL_BATCH,
     FlightConfig,
     changed_disturbance,
     resample,
     safety_numbers,
+    trial_flights,
 )
 from uavnav.flight.receding_horizon import RecedingHorizon
-from uavnav.flight.simulate import FlightResult, flight_metrics, simulate, simulate_trials
+from uavnav.flight.simulate import FlightResult, flight_metrics, simulate
 from uavnav.maps.grid import GridMap
 from uavnav.trajectory.safety import obstacle_distance
 from uavnav.trajectory.stitched import StitchedReference
@@ -154,28 +154,17 @@ def discovered_trials(
     first = config.disturbance.seed
     seeds = list(range(first, first + int(trials)))
     rows = []
-    for start in range(0, len(seeds), TRIAL_BATCH):
-        batch = seeds[start : start + TRIAL_BATCH]
-        results = simulate_trials(
-            reference,
-            airframe,
-            batch,
-            config.gains,
-            config.dt,
-            substeps=int(config.substeps),
-            disturbance=config.disturbance,
+    for trial_seed, result in trial_flights(reference, config, trials):
+        metrics = flight_metrics(result, grid.cell_size)
+        rows.append(
+            {
+                "seed": trial_seed,
+                "rmse_m": metrics["rmse_m"],
+                "max_error_m": metrics["max_error_m"],
+                **safety_numbers(grid, result, config.clearance),
+                "collisions": collisions(grid, result),
+            }
         )
-        for trial_seed, result in zip(batch, results, strict=True):
-            metrics = flight_metrics(result, grid.cell_size)
-            rows.append(
-                {
-                    "seed": trial_seed,
-                    "rmse_m": metrics["rmse_m"],
-                    "max_error_m": metrics["max_error_m"],
-                    **safety_numbers(grid, result, config.clearance),
-                    "collisions": collisions(grid, result),
-                }
-            )
 
     def quantiles(key: str) -> dict[str, float | None]:
         values = np.array([r[key] for r in rows if r[key] is not None], dtype=float)

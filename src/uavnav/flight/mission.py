@@ -14,6 +14,7 @@ obstacle cell's box (``min_clearance_m``, metres) against the configured clearan
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, get_args
 
@@ -293,6 +294,28 @@ def fly(
 TRIAL_BATCH = 50
 
 
+def trial_flights(
+    trajectory: Any, config: FlightConfig, trials: int
+) -> Iterator[tuple[int, FlightResult]]:
+    """(disturbance seed, flight) of ``trajectory`` under ``trials`` draws of the disturbance
+    (seeds ``disturbance.seed`` … ``+ trials − 1``), flown TRIAL_BATCH at a time under vmap."""
+    airframe = airframe_by_name(config.airframe)
+    first = config.disturbance.seed
+    seeds = list(range(first, first + int(trials)))
+    for start in range(0, len(seeds), TRIAL_BATCH):
+        batch = seeds[start : start + TRIAL_BATCH]
+        results = simulate_trials(
+            trajectory,
+            airframe,
+            batch,
+            config.gains,
+            config.dt,
+            substeps=int(config.substeps),
+            disturbance=config.disturbance,
+        )
+        yield from zip(batch, results, strict=True)
+
+
 def monte_carlo(
     grid: GridMap,
     cells: object,
@@ -312,34 +335,21 @@ def monte_carlo(
     first = config.disturbance.seed
     seeds = list(range(first, first + int(trials)))
     rows = []
-    for start in range(0, len(seeds), TRIAL_BATCH):
-        batch = seeds[start : start + TRIAL_BATCH]
-        results = simulate_trials(
-            planned.trajectory,
-            airframe,
-            batch,
-            config.gains,
-            config.dt,
-            substeps=int(config.substeps),
-            disturbance=config.disturbance,
+    for trial_seed, result in trial_flights(planned.trajectory, config, trials):
+        metrics = flight_metrics(result, grid.cell_size)
+        safety = safety_numbers(grid, result, config.clearance)
+        every = max(1, round(0.1 / config.dt))
+        rows.append(
+            {
+                "seed": trial_seed,
+                "rmse_m": metrics["rmse_m"],
+                "max_error_m": metrics["max_error_m"],
+                "min_clearance_m": safety["min_clearance_m"],
+                "below_clearance": safety["below_clearance"],
+                "collision": safety["collision"],
+                "flown_xy": np.round(np.asarray(result.states.position)[::every, :2], 4).tolist(),
+            }
         )
-        for trial_seed, result in zip(batch, results, strict=True):
-            metrics = flight_metrics(result, grid.cell_size)
-            safety = safety_numbers(grid, result, config.clearance)
-            every = max(1, round(0.1 / config.dt))
-            rows.append(
-                {
-                    "seed": trial_seed,
-                    "rmse_m": metrics["rmse_m"],
-                    "max_error_m": metrics["max_error_m"],
-                    "min_clearance_m": safety["min_clearance_m"],
-                    "below_clearance": safety["below_clearance"],
-                    "collision": safety["collision"],
-                    "flown_xy": np.round(
-                        np.asarray(result.states.position)[::every, :2], 4
-                    ).tolist(),
-                }
-            )
 
     def quantiles(key: str) -> dict[str, float | None]:
         values = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
