@@ -142,3 +142,27 @@ def test_a_planner_started_at_the_mdp_s_rewards_flies_a_tunnel_before_any_update
         card = learner_card(cfg, grid.shape)
         assert any("MDP's own rewards" in b for b in card.built_in) == (init == "mdp")
     assert steps["mdp"] == 6
+
+
+def test_next_move_plans_beyond_as_free_and_reads_the_unknown_it_enters() -> None:
+    """``plan_unknown=next_move``: V̄ is the plan with every unknown cell free (as if all were
+    known), and only the six entered cells carry their unknown flag."""
+    rng = np.random.default_rng(5)
+    params = PlannerParams(
+        jnp.asarray(rng.normal(0, 0.2, (1, 1, 1, BELIEF_CHANNELS, 2)), jnp.float32),
+        jnp.asarray([-0.01, 0.2], jnp.float32),
+        jnp.float32(-0.02),
+    )
+    blocked = jnp.asarray(_maze(6))
+    known = jnp.asarray(rng.random(blocked.shape) < 0.5)
+    goal, cell = jnp.array([6, 5, 3]), jnp.array([3, 2, 1])
+    nxt = plan_inputs(params, blocked, known, goal, cell, SPEC, unknown_beyond=False)
+    seen = plan_inputs(params, blocked, jnp.ones_like(known), goal, cell, SPEC)
+    n = 6 * BELIEF_CHANNELS
+    np.testing.assert_allclose(nxt[n:], seen[n:], rtol=1e-6)  # V̄ there and here, on-grid flags
+    flags = np.asarray(nxt[:n]).reshape(6, BELIEF_CHANNELS)[:, 3]
+    target = np.asarray(cell)[None] + np.array(
+        [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+    )
+    expected = [float(not np.asarray(known)[tuple(t)]) for t in target]
+    assert flags.tolist() == expected

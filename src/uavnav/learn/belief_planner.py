@@ -52,12 +52,16 @@ def plan_inputs(
     goal: jax.Array,
     position: jax.Array,
     spec: PlanSpec,
+    unknown_beyond: bool = True,
 ) -> jax.Array:
     """What a Q-value at ``position`` needs, as one flat vector (:func:`input_size`): plans V on
-    the belief (``blocked``: believed occupied, ``known``: ever seen) under ``params``."""
+    the belief (``blocked``: believed occupied, ``known``: ever seen) under ``params``. Without
+    ``unknown_beyond`` the plan takes unknown cells as free, and only the cells the six moves
+    enter now carry the unknown channel (``learner.plan_unknown = "next_move"``)."""
     kernel = params.kernel.shape[0]
     unknown = ~known
-    value = value_iteration(params, blocked, goal, spec, unknown)
+    planned = unknown if unknown_beyond else jnp.zeros_like(unknown)
+    value = value_iteration(params, blocked, goal, spec, planned)
     target = position[None, :] + MOVES_JAX
     inside, t = in_grid(target, blocked.shape)
     cells = target[:, None, :] + _offsets(kernel)[None, :, :]  # (6, k³, 3)
@@ -91,7 +95,9 @@ def belief_q(
     goal: jax.Array,
     position: jax.Array,
     spec: PlanSpec,
+    unknown_beyond: bool = True,
 ) -> jax.Array:
     """Q (6,) at ``position`` planned on the belief with ``params`` alone (greedy roll-outs
     and the navigator: the target and the online parameters are the same)."""
-    return q_from_inputs(params, plan_inputs(params, blocked, known, goal, position, spec), spec)
+    inputs = plan_inputs(params, blocked, known, goal, position, spec, unknown_beyond)
+    return q_from_inputs(params, inputs, spec)

@@ -127,6 +127,11 @@ class LearnerConfig:
     plan_kernel: int = 1
     """Width of the planner's convolution, in cells (odd; 1: each cell's reward and
     continuation from its own contents) (assumed)."""
+    plan_unknown: Literal["everywhere", "next_move"] = "everywhere"
+    """With a sensor, where the planner's unknown channel is read: "everywhere" (every cell of
+    the plan: an unknown cell costs what it learned wherever it lies) or "next_move" (only the
+    cells the six moves enter now; beyond them the plan takes unknown cells as free, as D* Lite
+    does, since the drone will have seen them before it gets there)."""
     plan_init: Literal["zeros", "mdp"] = "zeros"
     """Where the planner's parameters start: "zeros" (every cell pays 0: it knows nothing of
     obstacles or the goal) or "mdp" (the MDP's own rewards and endings,
@@ -203,6 +208,8 @@ class LearnerConfig:
             raise bad("plan_kernel", "an odd number ≥ 1")
         if self.plan_init not in ("zeros", "mdp"):
             raise bad("plan_init", "zeros or mdp")
+        if self.plan_unknown not in ("everywhere", "next_move"):
+            raise bad("plan_unknown", "everywhere or next_move")
         if self.network == "planner":
             for name, why in (
                 ("tau", "its value maps are recomputed at hard target copies (tau = 1)"),

@@ -90,12 +90,14 @@ def learner_world(
 
     planner = config.learner.network == "planner"
     spec = plan_spec(config.learner, mcfg)
+    beyond = config.learner.plan_unknown == "everywhere"
 
     def observe(m: jax.Array, state: Any, params: Any) -> jax.Array:
         believed = occupied(state.belief, world.belief)
         if planner:
             known = state.belief.known
-            return plan_inputs(params, believed, known, bank.goal[m], cell(state), spec)
+            goal = bank.goal[m]
+            return plan_inputs(params, believed, known, goal, cell(state), spec, beyond)
         obs = belief_features(believed, state.belief.known, cell(state), bank.goal[m], ocfg)
         return fourier_features(obs, octaves)
 
@@ -191,7 +193,8 @@ class LearnedNavigator:
             blocked: jax.Array, known: jax.Array, cell: jax.Array, goal: jax.Array
         ) -> jax.Array:
             if lcfg.network == "planner":
-                q = belief_q(params, blocked, known, goal, cell, spec)
+                beyond = lcfg.plan_unknown == "everywhere"
+                q = belief_q(params, blocked, known, goal, cell, spec, beyond)
             else:
                 obs = belief_features(blocked, known, cell, goal, ocfg)
                 q = q_values(params, obs, lcfg.input_octaves)
