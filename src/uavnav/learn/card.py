@@ -121,7 +121,12 @@ def _built_in(config: TrainConfig) -> tuple[str, ...]:
     if lcfg.network == "planner" and _sensing(config):
         out += [
             "the belief map: the planner reads every cell's believed occupancy and whether it "
-            "was ever seen, the goal cell and the grid's edge (a plan on the belief every step)",
+            "was ever seen, the goal cell and the grid's edge (a plan on the belief every step)"
+            + (
+                "; unknown cells beyond the next move are planned as free"
+                if lcfg.plan_unknown == "next_move"
+                else ""
+            ),
             "transitions: the six moves, as convolutions (where each move leads)",
             f"planning: the Bellman backup max over the six moves, {lcfg.plan_iterations} "
             "sweeps of value iteration",
