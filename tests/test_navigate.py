@@ -88,7 +88,7 @@ def test_the_belief_file_and_the_scans(dstar_run: Path) -> None:
 
 def test_every_reference_runs_and_the_oracle_is_the_lower_bound(tmp_path: Path, capsys) -> None:
     rows = {}
-    for policy in ("replan-astar", "rule", "oracle"):
+    for policy in ("replan-astar", "mdp-planning", "rule", "oracle"):
         code, _, err = run_main(
             ["navigate", "detour", "--policy", policy, "--out", str(tmp_path / policy), *NOISE],
             capsys,
@@ -100,6 +100,8 @@ def test_every_reference_runs_and_the_oracle_is_the_lower_bound(tmp_path: Path, 
     assert not rows["rule"]["episodes"][0]["success"]  # the cup traps the greedy rule
     replanned = rows["replan-astar"]["episodes"][0]
     assert replanned["success"] and replanned["steps"] > 19 and replanned["replans"] > 0
+    planned = rows["mdp-planning"]["episodes"][0]  # value iteration on the belief, out of the cup
+    assert planned["success"] and planned["steps"] > 19 and planned["collisions"] == 0
 
 
 def test_the_rule_never_steps_into_a_believed_obstacle() -> None:

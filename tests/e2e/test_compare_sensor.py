@@ -74,6 +74,7 @@ def test_every_row_is_flown_through_the_sensor(run_dir: Path) -> None:
         "proposed-plus",
         "dstar-lite",
         "replan-astar",
+        "mdp-planning",
         "rule",
         "oracle",
     }
@@ -82,7 +83,7 @@ def test_every_row_is_flown_through_the_sensor(run_dir: Path) -> None:
         assert [e["seed"] for e in row["episodes"]] == [0, 1]
         assert row["sensor"]["kind"] == "lidar" and row["sensor"]["dropout"] == 0.05
     # a straight tunnel: everything that does not learn flies it in the oracle's 6 steps
-    for name in ("dstar-lite", "replan-astar", "rule", "oracle"):
+    for name in ("dstar-lite", "replan-astar", "mdp-planning", "rule", "oracle"):
         for e in rows[name]["episodes"]:
             assert e["success"] and e["steps"] == 6 and e["collisions"] == 0, (name, e)
 
@@ -109,6 +110,7 @@ def test_the_report_tabulates_the_rows(run_dir: Path) -> None:
         "proposed-plus",
         "dstar-lite",
         "replan-astar",
+        "mdp-planning",
         "rule",
         "oracle",
     ]

@@ -35,7 +35,8 @@ def test_a_sensed_generalist_is_evaluated_beside_the_references(
     assert data["sensor"]["kind"] == "lidar" and data["belief"]["prob_hit"] == 0.7
     labels = [p["label"] for p in data["policies"]]
     assert labels == [
-        "proposed (seed 0)", "proposed (seed 1)", "dstar-lite", "replan-astar", "rule", "oracle",
+        "proposed (seed 0)", "proposed (seed 1)", "dstar-lite", "replan-astar", "mdp-planning",
+        "rule", "oracle",
     ]  # fmt: skip
     for row in data["policies"]:
         assert len(row["episodes"]) == 3

@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple, Protocol, get_args
+from typing import Any, Literal, NamedTuple, Protocol, get_args
 
 import numpy as np
 
@@ -32,7 +32,7 @@ from uavnav.plan.dstar_lite import DStarLite
 from uavnav.plan.replan import Replan, replan_astar
 
 #: The navigators of this module, as ``uavnav navigate --policy`` names them.
-ReferenceName = Literal["dstar-lite", "replan-astar", "rule", "oracle"]
+ReferenceName = Literal["dstar-lite", "replan-astar", "mdp-planning", "rule", "oracle"]
 REFERENCE_NAMES: tuple[str, ...] = get_args(ReferenceName)
 
 
@@ -193,12 +193,61 @@ class OracleNavigator:
         return Decision(self._actions[self._next - 1], False, 0)
 
 
+class MDPPlanningNavigator:
+    """Value iteration on the belief with the MDP's own rewards (+100 goal, −100 obstacle, −1 a
+    step; unknown cells as free ones, D* Lite's assumption), nothing learned: what the planner
+    on a belief (:mod:`uavnav.learn.belief_planner`) starts from with ``plan_init=mdp``, so a
+    learned planner's row says what its updates added. γ is LearnerConfig's default; the sweeps
+    twice the grid's R + C + A, so every cell a detour reaches gets a value."""
+
+    name = "mdp-planning"
+
+    def __init__(self) -> None:
+        import jax
+        import jax.numpy as jnp
+
+        from uavnav.learn.belief_planner import belief_q
+        from uavnav.learn.config import LearnerConfig
+        from uavnav.learn.planner import CHANNELS, PlanSpec, mdp_params, reward_unit
+        from uavnav.mdp.core import MDPConfig
+
+        mdp = MDPConfig()
+        params = mdp_params(mdp)
+        extra = jnp.zeros((1, 1, 1, 1, 2), jnp.float32)  # the unknown channel: as a free cell
+        params = params._replace(kernel=jnp.concatenate([params.kernel, extra], axis=3))
+        assert params.kernel.shape[3] == CHANNELS + 1
+        gamma, stays, unit = LearnerConfig().gamma, mdp.out_of_grid == "stay", reward_unit(mdp)
+
+        def act(blocked: Any, known: Any, cell: Any, goal: Any, sweeps: int) -> Any:
+            spec = PlanSpec(gamma, sweeps, stays, unit)
+            return jnp.argmax(belief_q(params, blocked, known, goal, cell, spec))
+
+        self._act = jax.jit(act, static_argnums=4)
+
+    def reset(self, shape: tuple[int, int, int], goal: tuple[int, int, int]) -> None:
+        import jax.numpy as jnp
+
+        self._goal = jnp.asarray(goal, jnp.int32)
+        self._sweeps = 2 * sum(shape)
+        empty = jnp.zeros(shape, bool)  # compile now: the first decision's time is its own
+        self._act(empty, empty, jnp.zeros(3, jnp.int32), self._goal, self._sweeps)
+
+    def decide(self, view: View) -> Decision:
+        import jax.numpy as jnp
+
+        cell = jnp.asarray(view.cell, jnp.int32)
+        action = self._act(view.blocked, view.known, cell, self._goal, self._sweeps)
+        return Decision(int(action), False, 0)
+
+
 def reference_navigator(name: str, grid: GridMap) -> Navigator:
     """The navigator ``name`` (one of :data:`REFERENCE_NAMES`); only the oracle reads ``grid``."""
     if name == "dstar-lite":
         return DStarLiteNavigator()
     if name == "replan-astar":
         return ReplanAStarNavigator()
+    if name == "mdp-planning":
+        return MDPPlanningNavigator()
     if name == "rule":
         return RuleNavigator()
     if name == "oracle":
