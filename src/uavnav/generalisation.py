@@ -327,8 +327,8 @@ def _sensing_evaluation(
     sensor_overrides: list[str] | tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """A run trained with a sensor, on maps it never saw AND never given: each seed's network
-    and the navigators that do not learn (D* Lite, replanned A*, the rule, the oracle) fly every
-    map once through the run's sensor, with the same noise on a map for every row (its noise
+    and the navigators that do not learn (D* Lite, replanned A*, mdp-planning, the rule, the
+    oracle) fly every map once through the run's sensor, with the same noise on a map for every row (its noise
     seed is the map's index); the episodes have ``uavnav navigate``'s fields."""
     from uavnav.learn.sensing import LearnedNavigator
     from uavnav.navigate import NavigateConfig, World, episode_summary
