@@ -6,8 +6,8 @@ With ``sensor.kind`` other than none, ``uavnav compare`` trains its learners on 
 navigator of :mod:`uavnav.plan.navigators` (D* Lite, replanned A*, mdp-planning, the rule, the
 oracle) once per seed through the run's sensor, the seed drawing the noise, so that every row
 meets the same noise on the same seed. Each row is written as ``navigate/NAME.json`` in
-``navigate.json``'s format (:mod:`uavnav.navigate`), which the report reads (success, steps over the oracle's,
-collisions with the TRUE map, replans, decision time).
+``navigate.json``'s format (:mod:`uavnav.navigate`), which the report reads (success, steps
+over the oracle's, collisions with the TRUE map, replans, decision time).
 """
 
 from __future__ import annotations
