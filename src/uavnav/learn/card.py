@@ -16,7 +16,7 @@ from typing import Any
 
 import jax
 
-from uavnav.learn.config import TrainConfig
+from uavnav.learn.config import LearnerConfig, TrainConfig
 from uavnav.learn.memory import network_input_size
 from uavnav.learn.q_function import init_network
 
@@ -70,6 +70,17 @@ def _sensing(config: TrainConfig) -> bool:
     return config.sensor.kind != "none"
 
 
+def _solver(lcfg: LearnerConfig) -> str:
+    """How the planner's value iteration is solved, in words."""
+    if lcfg.plan_solver == "converged":
+        return (
+            "value iteration to its fixed point (directional Gauss–Seidel passes, at most "
+            f"{lcfg.plan_iterations} rounds, tolerance {lcfg.plan_tolerance:g} of the largest "
+            "reward: every cell valued whatever its distance)"
+        )
+    return f"{lcfg.plan_iterations} sweeps of value iteration"
+
+
 def _network(config: TrainConfig, grid_shape: tuple[int, int, int]) -> str:
     lcfg = config.learner
     if lcfg.network == "planner":
@@ -81,7 +92,7 @@ def _network(config: TrainConfig, grid_shape: tuple[int, int, int]) -> str:
         )
         return (
             f"value-iteration network: a {k}×{k}×{k} convolution of {what} gives each cell a "
-            f"reward and a continuation κ, then {lcfg.plan_iterations} sweeps of value iteration"
+            f"reward and a continuation κ, then {_solver(lcfg)}"
         )
     widths = (network_input_size(config, grid_shape), *lcfg.hidden, 6)
     return f"MLP {'→'.join(str(w) for w in widths)} (ReLU)"
@@ -123,15 +134,13 @@ def _built_in(config: TrainConfig) -> tuple[str, ...]:
             "the belief map: the planner reads every cell's believed occupancy and whether it "
             "was ever seen, the goal cell and the grid's edge (a plan on the belief every step)",
             "transitions: the six moves, as convolutions (where each move leads)",
-            f"planning: the Bellman backup max over the six moves, {lcfg.plan_iterations} "
-            "sweeps of value iteration",
+            f"planning: the Bellman backup max over the six moves, {_solver(lcfg)}",
         ]
     elif lcfg.network == "planner":
         out += [
             "the map: the planner reads every cell's occupancy, the goal cell and the grid's edge",
             "transitions: the six moves, as convolutions (where each move leads)",
-            f"planning: the Bellman backup max over the six moves, {lcfg.plan_iterations} "
-            "sweeps of value iteration",
+            f"planning: the Bellman backup max over the six moves, {_solver(lcfg)}",
         ]
     if lcfg.network == "planner" and lcfg.plan_init == "mdp":
         unknown = " (unknown cells as free ones)" if _sensing(config) else ""

@@ -124,6 +124,15 @@ class LearnerConfig:
     """Value-iteration sweeps of the planner: cells farther than this many moves from the goal
     get no value from it (assumed; 64 covers every detour-family map, whose paths are at most 30
     moves; the generalist uses 80 for the detours of 20×20×10 maps, up to ~75 moves)."""
+    plan_solver: Literal["sweeps", "converged"] = "sweeps"
+    """How the planner solves value iteration: "sweeps" (``plan_iterations`` synchronous sweeps
+    from V = 0) or "converged" (to the fixed point by directional Gauss–Seidel passes,
+    :mod:`uavnav.learn.fixed_point`: every cell gets its value whatever its distance, in rounds
+    that grow with the turns of the paths, not their length; ``plan_iterations`` is then a cap
+    on the rounds) (assumed)."""
+    plan_tolerance: float = 1e-6
+    """"converged" stops when no value changes by more than this in a round, in units of the
+    MDP's largest reward (1e-6: 1e-4 with rewards of ±100, near float32's resolution there)."""
     plan_kernel: int = 1
     """Width of the planner's convolution, in cells (odd; 1: each cell's reward and
     continuation from its own contents) (assumed)."""
@@ -199,6 +208,10 @@ class LearnerConfig:
             raise bad("network", "mlp or planner")
         if self.plan_iterations < 1:
             raise bad("plan_iterations", "≥ 1")
+        if self.plan_solver not in ("sweeps", "converged"):
+            raise bad("plan_solver", "sweeps or converged")
+        if self.plan_tolerance <= 0:
+            raise bad("plan_tolerance", "> 0")
         if self.plan_kernel < 1 or self.plan_kernel % 2 == 0:
             raise bad("plan_kernel", "an odd number ≥ 1")
         if self.plan_init not in ("zeros", "mdp"):

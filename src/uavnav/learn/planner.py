@@ -7,7 +7,8 @@ reads the whole occupancy grid and the goal, and computes its Q-values by planni
    goal, outside the grid — gives every cell a learned reward ``r(c)`` for entering it and a
    learned continuation ``κ(c) = σ(·)`` (how much of the value beyond the cell counts: 0 where
    an episode ends);
-2. ``plan_iterations`` sweeps of value iteration over the six moves:
+2. ``plan_iterations`` sweeps of value iteration over the six moves (or, with
+   ``plan_solver = "converged"``, value iteration to its fixed point, :mod:`.fixed_point`):
    ``W(c) = r(c) + γ·κ(c)·V(c)`` is the value of entering ``c``, and
    ``Q_a(c) = W(c + a)`` — for a move off the grid ``stay + γ·V(c)`` (``out_of_grid="stay"``:
    the agent stays, ``stay`` a learned reward) or ``stay`` alone (``"obstacle"``: it ends) —
@@ -37,6 +38,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from uavnav.learn.fixed_point import solve
 from uavnav.mdp.core import MOVES_JAX, in_grid
 
 #: Input channels of the convolution: obstacle, goal, outside the grid.
@@ -74,6 +76,12 @@ class PlanSpec(NamedTuple):
     """Reward of a unit kernel output: the largest reward the MDP pays in size, so the learned
     weights are of order 1 whatever the reward scale (Adam moves a weight by about its
     learning rate per update)."""
+    solver: str = "sweeps"
+    """"sweeps": ``iterations`` Jacobi sweeps from V = 0 (a cell farther than that from the goal
+    gets no value); "converged": the fixed point (:mod:`uavnav.learn.fixed_point`), every cell
+    valued whatever its distance, ``iterations`` then a cap on its rounds."""
+    tolerance: float = 1e-6
+    """"converged" stops when no value changed by more than this many units in a round."""
 
 
 def reward_unit(mdp: Any) -> float:
@@ -88,6 +96,8 @@ def plan_spec(learner: Any, mdp: Any) -> PlanSpec:
         int(learner.plan_iterations),
         mdp.out_of_grid == "stay",
         reward_unit(mdp),
+        learner.plan_solver,
+        float(learner.plan_tolerance),
     )
 
 
@@ -209,10 +219,16 @@ def _plan(
     spec: PlanSpec,
     unknown: jax.Array | None = None,
 ) -> tuple[jax.Array, jax.Array]:
-    """V (R, C, A) after ``spec.iterations`` sweeps from V = 0, and Q (6, R, C, A) one sweep
-    further: the cell terms and move masks are computed once for both."""
+    """V (R, C, A) after ``spec.iterations`` sweeps from V = 0 (or at the fixed point, with
+    ``spec.solver = "converged"``), and Q (6, R, C, A) one sweep further: the cell terms and
+    move masks are computed once for both."""
     reward, carry = cell_terms(params, occupancy, goal, spec, unknown)
     inside = _inside_masks(occupancy.shape)
+    if spec.solver == "converged":
+        stay = spec.unit * params.stay
+        tolerance = spec.tolerance * spec.unit
+        value = solve(reward, carry, stay, spec.gamma, spec.stays, tolerance, spec.iterations)[0]
+        return value, _q_all(params, reward, carry, value, inside, spec)
 
     def sweep(value: jax.Array, _: None) -> tuple[jax.Array, None]:
         return jnp.max(_q_all(params, reward, carry, value, inside, spec), axis=0), None
@@ -228,7 +244,7 @@ def value_iteration(
     spec: PlanSpec,
     unknown: jax.Array | None = None,
 ) -> jax.Array:
-    """V (R, C, A) after ``spec.iterations`` sweeps from V = 0."""
+    """V (R, C, A) after ``spec.iterations`` sweeps from V = 0 (or converged, ``spec.solver``)."""
     return _plan(params, occupancy, goal, spec, unknown)[0]
 
 

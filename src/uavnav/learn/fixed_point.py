@@ -1,0 +1,161 @@
+"""The planner's value iteration solved to its fixed point, fast: directional Gauss–Seidel.
+
+:func:`uavnav.learn.planner.value_iteration` runs a fixed number of synchronous (Jacobi) sweeps
+from V = 0, so a value travels one cell per sweep: a cell *d* moves from the goal needs *d*
+sweeps, and on a 3.5 M-cell map paths are thousands of moves long. The Bellman operator
+
+    ``V(c) = max_a Q_a(c)``, ``Q_a(c) = W(c + a)``, ``W(c) = r(c) + g(c)·V(c)``, ``g = γ·κ``
+
+is a contraction when ``g < 1``, so it has one fixed point whatever the start; this module
+reaches it in a number of rounds that grows with the number of *turns* of the optimal paths,
+not their length ("fast sweeping", Zhao 2005):
+
+- a **pass** updates the grid plane by plane along one axis in one direction, each plane from
+  the plane just updated before it (Gauss–Seidel), the other moves from the values at the start
+  of the pass (Jacobi). Along the pass a value then crosses the whole grid at once. The update
+  of a plane is ``W_i = max(a_i, r_i + g_i·W_{i−1})`` (``a_i`` the best of the other moves,
+  entered), one :func:`jax.lax.scan` over the planes. (The maps ``x ↦ max(a, b + g·x)``
+  compose, so :func:`jax.lax.associative_scan` could do a pass in log depth; on the CPU it was
+  measured 2–12× slower than the scan, ``bench/fast_planner.py``.)
+- a **round** is the six passes (each axis forwards and backwards); rounds repeat in a
+  :func:`jax.lax.while_loop` until no value changes by more than the tolerance, or the cap;
+- the start is a **lower bound** of the fixed point: per cell the best of bouncing forever
+  between it and one neighbour (and, where a move leaves the grid, of that move forever). From
+  below, values only rise and a rise travels along a pass (the max picks it up); the bound is
+  already the fixed point in any pocket the goal cannot be reached from, where sweeps from 0
+  would creep down at γ per sweep.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+#: Stands for "no such move" (−∞ without ∞'s arithmetic: 0·(−∞) is NaN).
+NO_MOVE = -1e30
+
+
+class FixedPoint(NamedTuple):
+    """The converged values and how the solve went."""
+
+    value: jax.Array
+    """V (R, C, A)."""
+    rounds: jax.Array
+    """() int32: rounds of six passes run."""
+    change: jax.Array
+    """() the largest change of a value in the last round."""
+
+
+def border_mask(shape: tuple[int, ...]) -> jax.Array:
+    """bool (R, C, A): cells with at least one move off the grid."""
+    mask = jnp.zeros(shape, bool)
+    for axis, n in enumerate(shape):
+        edge = jnp.zeros((n,), bool).at[0].set(True).at[n - 1].set(True)
+        mask = mask | jnp.expand_dims(edge, [a for a in range(len(shape)) if a != axis])
+    return mask
+
+
+def _off_grid(stay: jax.Array, gamma: float, stays: bool, value: jax.Array) -> jax.Array:
+    return stay + gamma * value if stays else jnp.broadcast_to(stay, value.shape)
+
+
+def lower_bound(
+    reward: jax.Array, gain: jax.Array, stay: jax.Array, gamma: float, stays: bool
+) -> jax.Array:
+    """V (R, C, A) of the best of a few fixed policies from each cell: go to a neighbour n and
+    back forever, ``(r_n + g_n·r_c) / (1 − g_n·g_c)``; at the border also the off-grid move
+    forever. A policy's value is a lower bound of the optimal one."""
+    bound = jnp.full(reward.shape, NO_MOVE, jnp.float32)
+    for axis in range(reward.ndim):
+        for step in (1, -1):
+            r_n, g_n = (_neighbour(x, axis, step, NO_MOVE) for x in (reward, gain))
+            denominator = 1.0 - g_n * gain
+            cycle = (r_n + g_n * reward) / jnp.maximum(denominator, 1e-6)
+            ok = (r_n > NO_MOVE / 2) & (denominator > 1e-6)
+            bound = jnp.maximum(bound, jnp.where(ok, cycle, NO_MOVE))
+    endless = stay / (1.0 - gamma) if gamma < 1.0 else jnp.float32(NO_MOVE)
+    forever = endless if stays else stay
+    return jnp.where(border_mask(reward.shape), jnp.maximum(bound, forever), bound)
+
+
+def _neighbour(x: jax.Array, axis: int, step: int, fill: float) -> jax.Array:
+    """x(c + step·e_axis), ``fill`` where that leaves the grid."""
+    n = x.shape[axis]
+    pad = [(0, 0)] * x.ndim
+    pad[axis] = (0, 1) if step > 0 else (1, 0)
+    padded = jnp.pad(x, pad, constant_values=fill)
+    start = 1 if step > 0 else 0
+    return jax.lax.slice_in_dim(padded, start, start + n, axis=axis)
+
+
+def _pass(
+    value: jax.Array,
+    reward: jax.Array,
+    gain: jax.Array,
+    off: jax.Array,
+    axis: int,
+    step: int,
+) -> jax.Array:
+    """One Gauss–Seidel pass along ``axis`` in direction ``step``: V after it. ``off`` is the
+    off-grid move's Q per cell (NO_MOVE where none leaves the grid)."""
+    entry = reward + gain * value
+    others = off
+    for ax in range(value.ndim):
+        for s in (1, -1):
+            if ax == axis and s == -step:
+                continue  # the move back along the pass: from the plane just updated
+            others = jnp.maximum(others, _neighbour(entry, ax, s, NO_MOVE))
+    best_entry = reward + gain * others
+    planes = tuple(jnp.moveaxis(x, axis, 0) for x in (best_entry, reward, gain, others))
+
+    def plane(before: jax.Array, x: tuple[jax.Array, ...]) -> tuple[jax.Array, jax.Array]:
+        best_entry, r, g, others = x  # ``before``: W of the plane just updated (NO_MOVE: none)
+        return jnp.maximum(best_entry, r + g * before), jnp.maximum(others, before)
+
+    first = jnp.full(planes[0].shape[1:], NO_MOVE, jnp.float32)
+    _, new = jax.lax.scan(plane, first, planes, reverse=step < 0)
+    return jnp.moveaxis(new, 0, axis)
+
+
+def solve(
+    reward: jax.Array,
+    carry: jax.Array,
+    stay: jax.Array,
+    gamma: float,
+    stays: bool,
+    tolerance: float,
+    max_rounds: int,
+) -> FixedPoint:
+    """The fixed point of the planner's Bellman operator (module docstring), to ``tolerance``
+    (the largest change of a value in a round), after at most ``max_rounds`` rounds.
+
+    ``reward`` r (R, C, A) and ``carry`` κ (R, C, A) are the cell terms, ``stay`` the reward of a
+    move off the grid, ``stays`` whether the agent then stays (its Q ``stay + γ·V``) or the
+    episode ends (``stay``)."""
+    reward = reward.astype(jnp.float32)
+    gain = (gamma * carry).astype(jnp.float32)
+    border = border_mask(reward.shape)
+
+    def one_round(value: jax.Array) -> jax.Array:
+        for axis in range(value.ndim):
+            for step in (1, -1):
+                off = jnp.where(border, _off_grid(stay, gamma, stays, value), NO_MOVE)
+                value = _pass(value, reward, gain, off, axis, step)
+        return value
+
+    def go_on(state: tuple[jax.Array, jax.Array, jax.Array]) -> jax.Array:
+        _, rounds, change = state
+        return (rounds < max_rounds) & (change > tolerance)
+
+    def body(state: tuple[jax.Array, jax.Array, jax.Array]):
+        value, rounds, _ = state
+        new = one_round(value)
+        return new, rounds + 1, jnp.max(jnp.abs(new - value))
+
+    start = lower_bound(reward, gain, stay, gamma, stays)
+    value, rounds, change = jax.lax.while_loop(
+        go_on, body, (start, jnp.int32(0), jnp.float32(jnp.inf))
+    )
+    return FixedPoint(value, rounds, change)
