@@ -15,8 +15,8 @@ not their length ("fast sweeping", Zhao 2005):
   of the pass (Jacobi). Along the pass a value then crosses the whole grid at once. The update
   of a plane is ``W_i = max(a_i, r_i + g_i·W_{i−1})`` (``a_i`` the best of the other moves,
   entered), one :func:`jax.lax.scan` over the planes. (The maps ``x ↦ max(a, b + g·x)``
-  compose, so :func:`jax.lax.associative_scan` could do a pass in log depth; on the CPU it was
-  measured 2–12× slower than the scan, ``bench/fast_planner.py``.)
+  compose, so :func:`jax.lax.associative_scan` could do a pass in log depth; on the CPU at
+  60×60×30 it was measured 2× slower than the scan for one pass, 12× for a round of six.)
 - a **round** is the six passes (each axis forwards and backwards); rounds repeat in a
   :func:`jax.lax.while_loop` until no value changes by more than the tolerance, or the cap;
 - the start is a **lower bound** of the fixed point: per cell the best of bouncing forever
