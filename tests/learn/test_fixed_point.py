@@ -12,10 +12,15 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.learn.bank import map_bank
 from uavnav.learn.card import learner_card
 from uavnav.learn.config import LearnerConfig, train_config
 from uavnav.learn.fixed_point import border_mask
+from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.planner import PlannerParams, PlanSpec, mdp_params, q_map, value_iteration
+from uavnav.learn.rollout import greedy_rollouts
+from uavnav.learn.train import make_train
+from uavnav.maps.detours import detour
 from uavnav.mdp.core import MDPConfig
 
 
@@ -139,3 +144,22 @@ def test_the_config_and_card_name_the_solver() -> None:
     card = learner_card(cfg, (20, 20, 5))
     assert "fixed point" in card.network and "at most 64 rounds" in card.network
     assert any("fixed point" in s for s in card.built_in)
+
+
+def test_training_and_greedy_rollouts_run_with_the_converged_solver() -> None:
+    """The converged solver inside the training loop (value maps at target copies, under vmap
+    over maps) and in the greedy roll-out: a short run on two small maps trains, and its value
+    maps are finite everywhere (no cell left at the NO_MOVE start)."""
+    cfg = train_config(
+        "proposed-plus",
+        episodes=6,
+        seeds=(0,),
+        overrides=["learner.plan_solver=converged", "mdp.max_steps=20"],
+    )
+    grids = [detour(), detour().replace(start=(0, 0, 0))]
+    bank = map_bank(grids)
+    state = make_train(cfg, bank).train(seed_keys(cfg.seeds))
+    assert np.isfinite(np.asarray(state.value_maps)).all()
+    assert np.asarray(state.value_maps).min() > -1e4
+    batch = greedy_rollouts(state.params, bank, cfg, delta=0.0)
+    assert batch.outcome.shape == (1, 2)
