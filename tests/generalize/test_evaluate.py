@@ -205,7 +205,7 @@ def test_cli_evaluate_writes_json_and_figure(tiny_generalist: Path, tmp_path: Pa
             str(tiny_generalist),
             "--set",
             "maps.density=0.1",
-            "-n",
+            "--count",
             "3",
             "--out",
             str(out),

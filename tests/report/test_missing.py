@@ -155,7 +155,7 @@ def test_metrics_shorter_than_the_learner_config_are_named(tmp_path: Path) -> No
             "train/dqn/eval.json",
             '{"seeds": [{"seed": 0, "success": true, "steps": 3, "outcome": "goal", '
             '"path": 7, "greedy_actions": "x"}]}',
-            r"dqn/eval\.json is truncated or corrupt",
+            r"dqn/eval\.json seeds\[0\]\.path must be a non-empty list",
         ),
         ("flight/dqn.json", '[{"label": 1}]', r"flight/dqn\.json \[0\] lacks key"),
         (
