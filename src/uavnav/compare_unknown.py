@@ -12,7 +12,6 @@ over the oracle's, collisions with the TRUE map, replans, decision time).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -37,11 +36,15 @@ def navigate_config(config: CompareConfig) -> NavigateConfig:
 
 
 def row(
-    world: World, name: str, navigators: list[tuple[int, Navigator]], learned: bool
+    world: World,
+    name: str,
+    navigators: list[tuple[int, Navigator]],
+    learned: bool,
+    oracle_steps: int,
 ) -> dict[str, Any]:
     """``navigate.json``'s data of one row: each (seed, navigator) flown once, with that seed's
-    noise (a learner has one network per seed; a reference the same navigator for every seed)."""
-    oracle_steps = astar(world.grid).steps
+    noise (a learner has one network per seed; a reference the same navigator for every seed);
+    ``oracle_steps``: A*'s on the true map."""
     episodes = [world.run(nav, seed, oracle_steps, None)[0].to_json() for seed, nav in navigators]
     return {
         "map": world.grid.describe(),
@@ -80,32 +83,19 @@ def navigate_rows(grid: GridMap, config: CompareConfig, out: Path) -> list[str]:
     ``out/navigate/NAME.json`` (a row already written is kept: the run resumes). Returns the
     row names, learners first."""
     world = World(grid, navigate_config(config))
+    oracle_steps = astar(grid).steps
     names = []
     for variant in config.learners():
         names.append(variant)
         target = out / FOLDER / f"{variant}.json"
         if not target.is_file():
             navigators = learner_navigators(out / "train" / variant, variant)
-            write_json(target, row(world, variant, navigators, learned=True))
+            write_json(target, row(world, variant, navigators, True, oracle_steps))
     for name in REFERENCE_NAMES:
         names.append(name)
         target = out / FOLDER / f"{name}.json"
         if not target.is_file():
             navigator = reference_navigator(name, grid)
             shared = [(seed, navigator) for seed in config.seeds]
-            write_json(target, row(world, name, shared, learned=False))
+            write_json(target, row(world, name, shared, False, oracle_steps))
     return names
-
-
-def read_rows(run_dir: Path) -> dict[str, dict[str, Any]]:
-    """The rows of ``run_dir/navigate`` by name, learners first (empty: no sensor)."""
-    folder = run_dir / FOLDER
-    if not folder.is_dir():
-        return {}
-    rows = {p.stem: json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))}
-    order = sorted(rows, key=lambda n: (not rows[n].get("learned", False), _rank(n)))
-    return {n: rows[n] for n in order}
-
-
-def _rank(name: str) -> int:
-    return REFERENCE_NAMES.index(name) if name in REFERENCE_NAMES else -1

@@ -26,6 +26,7 @@ from uavnav.learn.planner import (
     BELIEF_CHANNELS,
     PlannerParams,
     PlanSpec,
+    kernel_offsets,
     kernel_terms,
     off_grid_q,
     value_iteration,
@@ -37,12 +38,6 @@ def input_size(kernel: int) -> int:
     """Numbers :func:`plan_inputs` gives: the six k³ × 4 input patches, V̄ at the six cells the
     moves lead to, V̄ here, and the six on-grid flags."""
     return 6 * kernel**3 * BELIEF_CHANNELS + 6 + 1 + 6
-
-
-def _offsets(kernel: int) -> jax.Array:
-    h = kernel // 2
-    span = jnp.arange(-h, h + 1)
-    return jnp.stack(jnp.meshgrid(span, span, span, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
 def plan_inputs(
@@ -64,7 +59,7 @@ def plan_inputs(
     value = value_iteration(params, blocked, goal, spec, planned)
     target = position[None, :] + MOVES_JAX
     inside, t = in_grid(target, blocked.shape)
-    cells = target[:, None, :] + _offsets(kernel)[None, :, :]  # (6, k³, 3)
+    cells = target[:, None, :] + kernel_offsets(kernel)[None, :, :]  # (6, k³, 3)
     cells_inside, c = in_grid(cells, blocked.shape)
     out = ~cells_inside
     occupied = blocked[c[..., 0], c[..., 1], c[..., 2]] & cells_inside
@@ -83,7 +78,7 @@ def q_from_inputs(params: PlannerParams, inputs: jax.Array, spec: PlanSpec) -> j
     n = 6 * kernel**3 * BELIEF_CHANNELS
     features = inputs[:n].reshape(6, kernel**3, BELIEF_CHANNELS)
     v_next, here, inside = inputs[n : n + 6], inputs[n + 6], inputs[n + 7 : n + 13] > 0.5
-    weights = params.kernel.reshape(-1, BELIEF_CHANNELS, 2)  # offsets in _offsets' order
+    weights = params.kernel.reshape(-1, BELIEF_CHANNELS, 2)  # offsets in kernel_offsets' order
     reward, carry = kernel_terms(params, jnp.einsum("nof,ofk->nk", features, weights), spec)
     return jnp.where(inside, reward + spec.gamma * carry * v_next, off_grid_q(params, here, spec))
 

@@ -114,9 +114,10 @@ def init_planner(kernel: int, channels: int = CHANNELS) -> PlannerParams:
     )
 
 
-def mdp_params(mdp: Any, kernel: int = 1) -> PlannerParams:
+def mdp_params(mdp: Any, kernel: int = 1, channels: int = CHANNELS) -> PlannerParams:
     """The MDP's own rewards and endings in planner units: the parameters with which planning is
-    exact shortest-path search (a reference for tests and benches, not a starting point).
+    exact shortest-path search (a reference, and ``learner.plan_init=mdp``'s start). With
+    BELIEF_CHANNELS the unknown channel weighs nothing: an unknown cell is a free one.
 
     Entering a free cell pays ``step_reward``, an obstacle ``obstacle_reward``, the goal
     ``goal_reward``, a move off the grid ``step_reward``; the continuation is σ(20) ≈ 1 on free
@@ -124,7 +125,7 @@ def mdp_params(mdp: Any, kernel: int = 1) -> PlannerParams:
     """
     unit = reward_unit(mdp)
     step = mdp.step_reward / unit
-    w = jnp.zeros((kernel, kernel, kernel, CHANNELS, 2), jnp.float32)
+    w = jnp.zeros((kernel, kernel, kernel, channels, 2), jnp.float32)
     h = kernel // 2
     obstacle_end = -4.0 if mdp.obstacle_terminates else 0.0
     w = w.at[h, h, h, 0].set(jnp.asarray([mdp.obstacle_reward / unit - step, obstacle_end]))
@@ -266,6 +267,13 @@ def value_maps(
     return jax.vmap(lambda o, g: value_iteration(params, o, g, spec))(occupancy, goal)
 
 
+def kernel_offsets(kernel: int) -> jax.Array:
+    """(k³, 3) offsets of a k-wide cube of cells around its centre, in the kernel's order."""
+    h = kernel // 2
+    span = jnp.arange(-h, h + 1)
+    return jnp.stack(jnp.meshgrid(span, span, span, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
 def q_lookup(
     params: PlannerParams,
     occupancy: jax.Array,
@@ -280,12 +288,9 @@ def q_lookup(
     term otherwise; r and κ come from the convolution around each ``s′`` only, so the cost is
     six small patches, not the whole map.
     """
-    h = params.kernel.shape[0] // 2
     target = position[None, :] + MOVES_JAX
     inside, t = in_grid(target, occupancy.shape)
-    span = jnp.arange(-h, h + 1)
-    offsets = jnp.stack(jnp.meshgrid(span, span, span, indexing="ij"), axis=-1).reshape(-1, 3)
-    cells = target[:, None, :] + offsets[None, :, :]  # (6, k³, 3)
+    cells = target[:, None, :] + kernel_offsets(params.kernel.shape[0])[None, :, :]  # (6, k³, 3)
     cells_inside, c = in_grid(cells, occupancy.shape)
     out_of_grid = ~cells_inside
     occupied = occupancy[c[..., 0], c[..., 1], c[..., 2]] & ~out_of_grid

@@ -14,7 +14,6 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 
 from uavnav.learn.bank import MapBank, env_params
 from uavnav.learn.config import LearnerConfig, TrainConfig
@@ -48,10 +47,7 @@ def init_network(
     if learner.network == "planner":
         channels = BELIEF_CHANNELS if sensing else CHANNELS
         if learner.plan_init == "mdp":  # the MDP's rewards; unknown cells as free ones
-            params = mdp_params(mdp or MDPConfig(), learner.plan_kernel)
-            k = learner.plan_kernel
-            extra = jnp.zeros((k, k, k, channels - CHANNELS, 2), jnp.float32)
-            return params._replace(kernel=jnp.concatenate([params.kernel, extra], axis=3))  # type: ignore[return-value]
+            return mdp_params(mdp or MDPConfig(), learner.plan_kernel, channels)  # type: ignore[return-value]
         return init_planner(learner.plan_kernel, channels)  # type: ignore[return-value]
     return init_mlp(key, (input_size, *learner.hidden, 6))
 

@@ -208,14 +208,11 @@ class MDPPlanningNavigator:
 
         from uavnav.learn.belief_planner import belief_q
         from uavnav.learn.config import LearnerConfig
-        from uavnav.learn.planner import CHANNELS, PlanSpec, mdp_params, reward_unit
+        from uavnav.learn.planner import BELIEF_CHANNELS, PlanSpec, mdp_params, reward_unit
         from uavnav.mdp.core import MDPConfig
 
         mdp = MDPConfig()
-        params = mdp_params(mdp)
-        extra = jnp.zeros((1, 1, 1, 1, 2), jnp.float32)  # the unknown channel: as a free cell
-        params = params._replace(kernel=jnp.concatenate([params.kernel, extra], axis=3))
-        assert params.kernel.shape[3] == CHANNELS + 1
+        params = mdp_params(mdp, channels=BELIEF_CHANNELS)  # an unknown cell as a free one
         gamma, stays, unit = LearnerConfig().gamma, mdp.out_of_grid == "stay", reward_unit(mdp)
 
         def act(blocked: Any, known: Any, cell: Any, goal: Any, sweeps: int) -> Any:
