@@ -79,9 +79,9 @@ def estimate(names: list[str]) -> None:
 
 def measure(name: str, episodes: int, map_file: Path, out: Path) -> None:
     """``uavnav train`` of one learner in this interpreter; prints the peak RSS."""
+    from uavnav.jobs.train_run import train_run
     from uavnav.learn.config import train_config
     from uavnav.learn.memory import format_bytes, network_input_size, training_memory_bytes
-    from uavnav.train_run import train_run
 
     variant, overrides = LEARNERS[name]
     cfg = train_config(variant, overrides=[*overrides, "mdp.max_steps=50"], episodes=episodes)

@@ -10,10 +10,10 @@ import pytest
 from typer.testing import CliRunner
 
 from uavnav.cli import app
-from uavnav.compare import CompareConfig
 from uavnav.config import load_config
 from uavnav.config.convert import from_dict, to_dict
 from uavnav.errors import ConfigError
+from uavnav.jobs.compare import CompareConfig
 from uavnav.learn.config import ABLATIONS, COMPARED_VARIANTS, VARIANTS, LearnerConfig, train_config
 
 
@@ -97,7 +97,7 @@ def test_the_command_line_reaches_every_learner(monkeypatch, tmp_path) -> None:
         seen["cfg"] = cfg
         return tmp_path
 
-    monkeypatch.setattr("uavnav.compare.compare", fake_compare)
+    monkeypatch.setattr("uavnav.jobs.compare.compare", fake_compare)
     argv = ["compare", "paper", "--out", str(tmp_path / "c"), "--episodes", "20"]
     argv += ["--set", "learner.l2=0.5", "--set", "dqn-rs.learner.shaping_scale=3"]
     result = CliRunner().invoke(app, argv)
@@ -157,7 +157,7 @@ def test_the_command_line_repeats_a_saved_run(monkeypatch, tmp_path) -> None:
         seen["cfg"] = got
         return tmp_path
 
-    monkeypatch.setattr("uavnav.compare.compare", fake_compare)
+    monkeypatch.setattr("uavnav.jobs.compare.compare", fake_compare)
     argv = ["compare", "paper", "--out", str(tmp_path / "c"), "--config", str(path)]
     result = CliRunner().invoke(app, argv)
     assert result.exit_code == 0, result.output

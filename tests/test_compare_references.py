@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from uavnav.compare import CompareConfig, references, references_gamma
 from uavnav.config import load_config
+from uavnav.jobs.compare import CompareConfig, references, references_gamma
 from uavnav.maps.detours import detour
 from uavnav.mdp.core import MDPConfig
 

@@ -7,9 +7,9 @@ import yaml
 from typer.testing import CliRunner
 
 from uavnav.cli import app
-from uavnav.compare import CompareConfig
 from uavnav.config.convert import from_dict
 from uavnav.flight.mission import FlightConfig
+from uavnav.jobs.compare import CompareConfig
 from uavnav.learn.config import TrainConfig, train_config
 from uavnav.learn.generalist import GeneralistConfig, generalist_config
 from uavnav.plan.config import PlanConfig

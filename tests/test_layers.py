@@ -32,15 +32,7 @@ LAYERS: dict[str, int] = {
     "flight": 7,
     "export": 8,
     "report": 9,
-    # jobs: one run folder each, joining the layers below
-    "train_run": 10,
-    "compare": 10,
-    "compare_unknown": 10,
-    "sweep": 10,
-    "sweep_ray": 10,
-    "generalisation": 10,
-    "flight_folder": 10,
-    "navigate": 10,
+    "jobs": 10,  # one run folder each, joining the layers below
     "cli": 11,
 }
 

@@ -19,7 +19,7 @@ def run_train(monkeypatch, tmp_path, *args: str):
         seen["cfg"] = cfg
         return SimpleNamespace(env_steps=0, seconds=0.0, evaluation={"seeds": [], "astar_steps": 0})
 
-    monkeypatch.setattr("uavnav.train_run.train_run", fake_train_run)
+    monkeypatch.setattr("uavnav.jobs.train_run.train_run", fake_train_run)
     result = CliRunner().invoke(app, ["train", "paper", "--out", str(tmp_path / "t"), *args])
     assert result.exit_code == 0, result.output
     return seen["cfg"]

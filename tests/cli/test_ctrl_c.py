@@ -127,7 +127,7 @@ sys.argv[0] = "uavnav"
 signal.signal(signal.SIGINT, signal.default_int_handler)
 class Interrupting:
     def find_spec(self, name, path=None, target=None):
-        if name == "uavnav.compare":
+        if name == "uavnav.jobs.compare":
             sys.meta_path.remove(self)
             signal.raise_signal(signal.SIGINT)
         return None

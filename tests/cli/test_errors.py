@@ -181,7 +181,7 @@ def test_an_out_in_a_folder_that_admits_no_file_is_refused_naming_it(
     def evaluated(*args, **kwargs):
         raise AssertionError("the evaluation ran before --out was checked")
 
-    monkeypatch.setattr("uavnav.generalisation.evaluate_checkpoint", evaluated)
+    monkeypatch.setattr("uavnav.jobs.held_out.evaluate_checkpoint", evaluated)
     argv = filled(UNWRITABLE_FOLDER[name], files)
     line = assert_usage_error(*run_main(argv, capsys))
     out = argv[argv.index("--out") + 1]

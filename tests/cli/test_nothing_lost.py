@@ -145,9 +145,9 @@ def test_compare_resume_on_another_map_keeps_the_references(maps, tmp_path: Path
     line = assert_usage_error(*run_main([*argv, "--resume"], capsys))
     assert "'compare'" in line
     (out / "manifest.json").unlink()
-    from uavnav.compare import CompareConfig
     from uavnav.config import load_config, merged_into
     from uavnav.config.convert import to_dict
+    from uavnav.jobs.compare import CompareConfig
     from uavnav.runs import open_run_folder
 
     cfg = merged_into(
@@ -304,10 +304,10 @@ def _refused_after_opening(*args, **kwargs):
 @pytest.mark.parametrize(
     ("argv", "target"),
     [
-        (["train", "{a}", "--episodes", "10", "--no-progress"], "uavnav.train_run.make_train"),
+        (["train", "{a}", "--episodes", "10", "--no-progress"], "uavnav.jobs.train_run.make_train"),
         (
             ["compare", "{a}", "--variants", "dqn", "--episodes", "10", "--no-progress"],
-            "uavnav.compare.references",
+            "uavnav.jobs.compare.references",
         ),
         (["train-generalist", "--episodes", "10"], "uavnav.learn.generalist.generate_many"),
     ],

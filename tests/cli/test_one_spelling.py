@@ -17,9 +17,9 @@ import typer.main
 
 from uavnav import cli
 from uavnav.cli import app
+from uavnav.jobs.sweep import SweepBackend
 from uavnav.plan.config import PlannerName
 from uavnav.plan.navigators import REFERENCE_NAMES, ReferenceName
-from uavnav.sweep import SweepBackend
 from uavnav.trajectory.min_snap import YawMode
 
 

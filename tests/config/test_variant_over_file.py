@@ -83,7 +83,7 @@ def test_no_line_when_the_flag_changes_nothing(tmp_path, flag, monkeypatch):
         seen["cfg"] = cfg
         return SimpleNamespace(env_steps=0, seconds=0.0, evaluation={"seeds": [], "astar_steps": 0})
 
-    monkeypatch.setattr("uavnav.train_run.train_run", fake_train_run)
+    monkeypatch.setattr("uavnav.jobs.train_run.train_run", fake_train_run)
     path = recorded_config(tmp_path, "dqn")
     args = ["train", "paper", "--config", str(path), *flag, "--out", str(tmp_path / "t")]
     result = CliRunner().invoke(app, args)

@@ -173,8 +173,8 @@ def test_the_saved_config_repeats_the_learners_and_each_has_its_card(run_dir: Pa
     """`--config DIR/config.yaml` resolves every learner to the TrainConfig it trained with, and
     summary.json's card is the one of that config; value iteration on the MDP's rewards is a
     reference beside A*."""
-    from uavnav.compare import CompareConfig
     from uavnav.config import load_config
+    from uavnav.jobs.compare import CompareConfig
     from uavnav.learn.card import learner_card
     from uavnav.learn.config import TrainConfig
     from uavnav.learn.policy import read_run_config

@@ -24,7 +24,7 @@ from uavnav.flight.mission import (
 )
 from uavnav.flight.references import Hover
 from uavnav.flight.simulate import simulate
-from uavnav.flight_folder import paths_from_eval
+from uavnav.jobs.flight_folder import paths_from_eval
 from uavnav.maps import load_map
 from uavnav.maps.grid import GridMap
 from uavnav.plan.anyangle import anyangle

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError, MapError, RunFolderError
-from uavnav.generalisation import evaluate_checkpoint, write_evaluation
+from uavnav.jobs.held_out import evaluate_checkpoint, write_evaluation
 from uavnav.learn.bank import map_bank
 from uavnav.learn.config import train_config
 from uavnav.learn.evaluate import greedy_rollout
@@ -93,8 +93,8 @@ def test_evaluation_is_deterministic_and_never_beats_astar(
 def test_coords_baseline_is_evaluated_on_the_same_maps(
     tiny_generalist: Path, tmp_path: Path
 ) -> None:
+    from uavnav.jobs.train_run import train_run
     from uavnav.maps.generate import generate
-    from uavnav.train_run import train_run
 
     cfg = train_config(
         "dqn-er",
@@ -124,8 +124,8 @@ def test_coords_baseline_is_evaluated_on_the_same_maps(
 
 @pytest.mark.slow
 def test_checkpoint_of_another_encoding_is_refused(tiny_generalist: Path, tmp_path: Path) -> None:
+    from uavnav.jobs.train_run import train_run
     from uavnav.maps.generate import generate
-    from uavnav.train_run import train_run
 
     cfg = train_config(
         "proposed",
@@ -226,7 +226,7 @@ def test_cli_evaluate_writes_json_and_figure(tiny_generalist: Path, tmp_path: Pa
 
 def test_summarize_on_hand_worked_episodes() -> None:
     """Four episodes: two arrive (1.0 and 1.5 × A*), one collides, one times out."""
-    from uavnav.generalisation import summarize
+    from uavnav.jobs.held_out import summarize
 
     records = [
         {"outcome": "goal", "ratio": 1.0, "steps": 4, "rule_agreements": 4},

@@ -9,7 +9,7 @@ import pytest
 
 from uavnav.cli import main
 from uavnav.errors import MapError
-from uavnav.generalisation import evaluate_checkpoint
+from uavnav.jobs.held_out import evaluate_checkpoint
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.maps.held_out import load_map_files, map_files
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from uavnav.generalisation import evaluate_checkpoint
+from uavnav.jobs.held_out import evaluate_checkpoint
 from uavnav.learn.generalist import generalist_config, train_generalist
 
 CUPS = ["maps.structures=[cup,lid]", "maps.structure_prob=1", "maps.density=0.05"]

@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from uavnav.errors import ConfigError, MapError, RunFolderError
+from uavnav.jobs.sweep import load_sweep, parse_sweep, run_sweep, sweep_cells
+from uavnav.jobs.sweep_ray import ray_available
 from uavnav.maps.generate import RandomMapConfig, generate
-from uavnav.sweep import load_sweep, parse_sweep, run_sweep, sweep_cells
-from uavnav.sweep_ray import ray_available
 
 TINY_SET = [
     "learner.buffer_size=256",
@@ -148,7 +148,7 @@ def test_a_killed_ray_sweep_is_restored_and_gives_the_same_table(tmp_path: Path)
     local = run_sweep(load_sweep(config), tmp_path / "local")
     out = tmp_path / "ray"
     script = (
-        "from uavnav.sweep import load_sweep, run_sweep; "
+        "from uavnav.jobs.sweep import load_sweep, run_sweep; "
         f"run_sweep(load_sweep({str(config)!r}), {str(out)!r}, backend='ray')"
     )
     proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from uavnav.errors import RunFolderError
-from uavnav.generalisation import evaluate_checkpoint
+from uavnav.jobs.held_out import evaluate_checkpoint
 from uavnav.learn.generalist import generalist_config, train_generalist
 from uavnav.learn.policy import load_policy
 
@@ -68,9 +68,9 @@ def test_the_checkpoint_has_the_final_word(
 
 
 def test_a_killed_train_run_is_refused_as_baseline(tiny_generalist: Path, tmp_path: Path) -> None:
+    from uavnav.jobs.train_run import train_run
     from uavnav.learn.config import train_config
     from uavnav.maps.generate import RandomMapConfig, generate
-    from uavnav.train_run import train_run
 
     cfg = train_config(
         "dqn-er",

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
-from uavnav.generalisation import evaluate_checkpoint
+from uavnav.jobs.held_out import evaluate_checkpoint
 from uavnav.learn.bank import map_bank
 from uavnav.learn.config import train_config
 from uavnav.learn.networks import Dense, apply_mlp
@@ -193,7 +193,7 @@ def test_negative_delta_is_refused_before_work(tiny_generalist: Path) -> None:
 
 @pytest.mark.slow
 def test_report_section_shows_every_row_and_who_decides(evaluation: dict, tmp_path: Path) -> None:
-    from uavnav.generalisation import write_evaluation
+    from uavnav.jobs.held_out import write_evaluation
     from uavnav.report.report import generalisation_section
 
     result = evaluation

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from uavnav.jobs.train_run import evaluate_seeds
 from uavnav.learn.bank import map_bank
 from uavnav.learn.belief_planner import belief_q, input_size, plan_inputs, q_from_inputs
 from uavnav.learn.card import learner_card
@@ -25,7 +26,6 @@ from uavnav.learn.sensing import learner_world
 from uavnav.learn.train import make_train
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.core import MDPConfig, env_params
-from uavnav.train_run import evaluate_seeds
 
 SENSE = ["sensor.kind=lidar", "observation.kind=belief_patch"]
 SPEC = PlanSpec(gamma=0.95, iterations=40, stays=True, unit=100.0)

@@ -115,7 +115,7 @@ def test_an_explicit_limit_names_the_dominant_field() -> None:
 
 
 def test_train_run_refuses_before_opening_the_folder(tmp_path: Path) -> None:
-    from uavnav.train_run import train_run
+    from uavnav.jobs.train_run import train_run
 
     cfg = train_config("proposed", overrides=["learner.hidden=[50000,50000]"], episodes=10)
     with pytest.raises(ConfigError, match=r"learner\.hidden=\[50000, 50000\]"):

@@ -80,7 +80,7 @@ import jax.numpy as jnp
 from uavnav.learn.config import train_config
 from uavnav.learn.memory import network_input_size, training_memory_bytes
 from uavnav.maps.grid import GridMap
-from uavnav.train_run import train_run
+from uavnav.jobs.train_run import train_run
 grid = GridMap.load(sys.argv[1])
 cfg = train_config(sys.argv[2], overrides=sys.argv[4:], episodes=2, seeds=[0, 1])
 jnp.zeros(1).block_until_ready()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.jobs.train_run import train_run
 from uavnav.learn.bank import free_starts, map_bank
 from uavnav.learn.config import (
     ABLATIONS,
@@ -23,7 +24,6 @@ from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.train import make_train
 from uavnav.maps.presets import preset
 from uavnav.plan.astar import astar
-from uavnav.train_run import train_run
 
 from .tiny import TINY_OVERRIDES, pillar_grid
 

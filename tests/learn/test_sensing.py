@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from uavnav.errors import ConfigError
+from uavnav.jobs.navigate import NavigateConfig, World
+from uavnav.jobs.train_run import evaluate_seeds
 from uavnav.learn.bank import map_bank
 from uavnav.learn.config import train_config
 from uavnav.learn.initial_state import seed_keys
@@ -17,8 +19,6 @@ from uavnav.learn.state import policy_params
 from uavnav.learn.train import make_train
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.core import OUTCOME_NAMES, env_params
-from uavnav.navigate import NavigateConfig, World
-from uavnav.train_run import evaluate_seeds
 
 SENSE = ["sensor.kind=lidar", "observation.kind=belief_patch"]
 

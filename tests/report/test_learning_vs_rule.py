@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uavnav.compare import references
+from uavnav.jobs.compare import references
 from uavnav.maps.grid import GridMap
 from uavnav.report.report import learning_table
 from uavnav.report.summary import summarize

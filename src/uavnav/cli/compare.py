@@ -5,8 +5,8 @@ from __future__ import annotations
 import typer
 
 from uavnav.cli import options
-from uavnav.compare import CompareConfig
 from uavnav.config.describe import field_default
+from uavnav.jobs.compare import CompareConfig
 from uavnav.maps import load_map
 from uavnav.runs import kept_as_found
 
@@ -49,8 +49,8 @@ def compare(
     workers: int | None = options.workers_option("learners"),
 ) -> None:
     """Train all learners with the same seeds, fly their greedy paths, write figures and report."""
-    from uavnav.compare import compare as run_compare
     from uavnav.config import load_config
+    from uavnav.jobs.compare import compare as run_compare
 
     given = options.given_run_size(seeds, episodes)
     if variants is not None:

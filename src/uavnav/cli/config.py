@@ -22,13 +22,13 @@ def config(
 ) -> None:
     """Print a config as commented YAML (defaults marked "assumed" are our choices); edit it and
     pass it back with --config FILE, or change single fields with --set key=value."""
-    from uavnav.compare import CompareConfig
     from uavnav.config.describe import commented_yaml
     from uavnav.errors import ConfigError
     from uavnav.flight.mission import FlightConfig
+    from uavnav.jobs.compare import CompareConfig
+    from uavnav.jobs.navigate import NavigateConfig
     from uavnav.learn.config import train_config
     from uavnav.learn.generalist import generalist_config
-    from uavnav.navigate import NavigateConfig
     from uavnav.plan.config import PlanConfig
     from uavnav.report.config import ReportConfig
 

@@ -123,7 +123,7 @@ def evaluate(
     from pathlib import Path
 
     from uavnav.errors import RunFolderError
-    from uavnav.generalisation import evaluate_checkpoint, write_evaluation
+    from uavnav.jobs.held_out import evaluate_checkpoint, write_evaluation
     from uavnav.runs import refuse_overwrite
 
     json_out = Path(out)

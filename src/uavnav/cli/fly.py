@@ -48,7 +48,7 @@ def fly(
     from uavnav.config.convert import to_dict
     from uavnav.flight.mission import FlightConfig, monte_carlo, safety_numbers
     from uavnav.flight.mission import fly as fly_one
-    from uavnav.flight_folder import paths_from_eval, write_flight_folder
+    from uavnav.jobs.flight_folder import paths_from_eval, write_flight_folder
     from uavnav.maps import load_map
 
     navigating = [item for item in overrides if item.strip().startswith(NAVIGATE_SECTIONS)]
@@ -140,11 +140,11 @@ def _navigated_paths(
     grid: Any, policy: str, overrides: list[str], seeds: int | None
 ) -> tuple[dict[str, Any], list[tuple[str, int, list[list[int]], Any]]]:
     """navigate.json's data of one episode per seed of ``policy`` through the sensor, and the
-    (label, seed, true cells, :func:`~uavnav.navigate.flown_corridor`) of those that reached
+    (label, seed, true cells, :func:`~uavnav.jobs.navigate.flown_corridor`) of those that reached
     the goal (the others are reported here)."""
     from uavnav.cli.navigate import policy_navigator, policy_settings
     from uavnav.config.convert import to_dict
-    from uavnav.navigate import episode_summary, flown_corridor, run_episodes
+    from uavnav.jobs.navigate import episode_summary, flown_corridor, run_episodes
 
     saved, cfg = policy_settings(policy, None, overrides, seeds)
     navigator = policy_navigator(policy, saved, cfg, grid)

@@ -53,9 +53,9 @@ def navigate(
     scans at a drifting pose estimate; collisions are judged on the true map."""
     from uavnav.config.convert import to_dict
     from uavnav.errors import ConfigError
+    from uavnav.jobs.navigate import Episode, check_flight_settings
+    from uavnav.jobs.navigate import navigate as run_navigate
     from uavnav.maps import load_map
-    from uavnav.navigate import Episode, check_flight_settings
-    from uavnav.navigate import navigate as run_navigate
     from uavnav.runs import open_run_folder
 
     saved, settings = policy_settings(policy, config, overrides, seeds)
@@ -118,7 +118,7 @@ def policy_settings(
     sensor is on."""
     from uavnav.config import load_config
     from uavnav.config.convert import to_dict
-    from uavnav.navigate import NavigateConfig
+    from uavnav.jobs.navigate import NavigateConfig
 
     saved = None if policy in REFERENCE_NAMES else _trained_config(policy)
     base: dict[str, object] = {}
@@ -134,7 +134,7 @@ def policy_settings(
 def policy_navigator(policy: str, saved: Any, settings: Any, grid: Any) -> Any:
     """The navigator of ``policy`` on ``grid``, after the checks that need the map (a goal
     reachable on the true map, a belief and scan that fit in memory)."""
-    from uavnav.navigate import check_fits
+    from uavnav.jobs.navigate import check_fits
     from uavnav.plan.navigators import reference_navigator
 
     grid.require_reachable()

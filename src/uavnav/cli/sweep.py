@@ -7,7 +7,7 @@ import json
 import typer
 
 from uavnav.cli import options
-from uavnav.sweep import SweepBackend
+from uavnav.jobs.sweep import SweepBackend
 
 
 def sweep(
@@ -37,7 +37,7 @@ def sweep(
     (with eval.json) are skipped, so rerunning resumes.
     """
     from uavnav.errors import ConfigError
-    from uavnav.sweep import load_sweep, run_sweep
+    from uavnav.jobs.sweep import load_sweep, run_sweep
 
     if workers is not None and backend != "local":
         raise ConfigError("--workers only applies to --backend local (Ray places its own trials)")

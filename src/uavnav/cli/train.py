@@ -38,7 +38,7 @@ def train(
     progress: bool = options.progress_option(),
 ) -> None:
     """Train one learner on MAP and write metrics.csv, eval.json, TensorBoard and checkpoints."""
-    from uavnav.train_run import train_run
+    from uavnav.jobs.train_run import train_run
 
     # Defaults ← the variant's switches ← --config ← --set ← the flags given on this line; a
     # variant named over the --config file's replaces its switches there too, and says so.

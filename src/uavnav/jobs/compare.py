@@ -69,7 +69,7 @@ class CompareConfig:
     sensor: SensorConfig = field(default_factory=SensorConfig)
     """The range sensor of every learner: "none" (default) gives them the whole map; "lidar" or
     "depth" makes the map unknown, and the report adds every learner and the navigators that do
-    not learn flown through it (navigate/NAME.json, :mod:`uavnav.compare_unknown`)."""
+    not learn flown through it (navigate/NAME.json, :mod:`uavnav.jobs.compare_unknown`)."""
     belief: BeliefConfig = field(default_factory=BeliefConfig)
     """OctoMap's sensor model of the belief map (with a sensor only)."""
     learner: dict[str, Any] = field(default_factory=dict)
@@ -290,7 +290,7 @@ def train_learner(
 ) -> dict:
     """Train one learner of a comparison into ``folder`` (continuing a started one); its
     eval.json content. ``report``: called with the episodes done after every chunk."""
-    from uavnav.train_run import train_run
+    from uavnav.jobs.train_run import train_run
 
     again = (folder / "manifest.json").is_file()
     return train_run(
@@ -383,8 +383,8 @@ def compare(
         cfg = config.train_config(variant)
         check_training_memory(cfg, network_input_size(cfg, grid.shape), grid_shape=grid.shape)
     if config.sensor.kind != "none":
-        from uavnav.compare_unknown import navigate_config
-        from uavnav.navigate import check_fits
+        from uavnav.jobs.compare_unknown import navigate_config
+        from uavnav.jobs.navigate import check_fits
 
         check_fits(grid, navigate_config(config))
     if generalist is not None:
@@ -420,11 +420,11 @@ def compare(
             )
         write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
     if config.sensor.kind != "none":
-        from uavnav.compare_unknown import navigate_rows
+        from uavnav.jobs.compare_unknown import navigate_rows
 
         navigate_rows(grid, config, out)
     if generalist is not None:
-        from uavnav.generalisation import evaluate_checkpoint, write_evaluation
+        from uavnav.jobs.held_out import evaluate_checkpoint, write_evaluation
 
         one_map = out / "train" / "proposed"
         baseline = one_map if (one_map / "eval.json").is_file() else None

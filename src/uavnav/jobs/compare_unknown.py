@@ -6,7 +6,7 @@ With ``sensor.kind`` other than none, ``uavnav compare`` trains its learners on 
 navigator of :mod:`uavnav.plan.navigators` (D* Lite, replanned A*, mdp-planning, the rule, the
 oracle) once per seed through the run's sensor, the seed drawing the noise, so that every row
 meets the same noise on the same seed. Each row is written as ``navigate/NAME.json`` in
-``navigate.json``'s format (:mod:`uavnav.navigate`), which the report reads (success, steps
+``navigate.json``'s format (:mod:`uavnav.jobs.navigate`), which the report reads (success, steps
 over the oracle's, collisions with the TRUE map, replans, decision time).
 """
 
@@ -16,13 +16,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from uavnav.io import write_json
+from uavnav.jobs.navigate import NavigateConfig, World, episode_summary, sensor_record
 from uavnav.maps.grid import GridMap
-from uavnav.navigate import NavigateConfig, World, episode_summary, sensor_record
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import REFERENCE_NAMES, Navigator, reference_navigator
 
 if TYPE_CHECKING:
-    from uavnav.compare import CompareConfig
+    from uavnav.jobs.compare import CompareConfig
 
 #: The folder of a compare run that holds the rows flown through the sensor.
 FOLDER = "navigate"

@@ -330,8 +330,8 @@ def _sensing_evaluation(
     and the navigators that do not learn (D* Lite, replanned A*, mdp-planning, the rule, the
     oracle) fly every map once through the run's sensor, with the same noise on a map for every
     row (its noise seed is the map's index); the episodes have ``uavnav navigate``'s fields."""
+    from uavnav.jobs.navigate import NavigateConfig, World, episode_summary
     from uavnav.learn.sensing import LearnedNavigator
-    from uavnav.navigate import NavigateConfig, World, episode_summary
     from uavnav.plan.navigators import REFERENCE_NAMES, reference_navigator
 
     config = policies[0].config

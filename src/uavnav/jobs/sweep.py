@@ -214,7 +214,7 @@ def run_cell(
 ) -> None:
     """Train one cell (all seeds in one vmapped run), resuming a partial folder; ``report`` is
     called with the episodes done after every chunk."""
-    from uavnav.train_run import train_run
+    from uavnav.jobs.train_run import train_run
 
     if cell_done(folder):
         return
@@ -239,7 +239,7 @@ def run_cells_in_workers(
     progress: bool,
 ) -> None:
     """Train the unfinished cells in ``workers`` processes, the costliest first."""
-    from uavnav.compare import training_cost
+    from uavnav.jobs.compare import training_cost
     from uavnav.workers import Job, run_jobs
 
     jobs = [
@@ -333,7 +333,7 @@ def run_sweep(
     )
     cells_dir = out / "cells"
     if backend == "ray":
-        from uavnav.sweep_ray import run_ray
+        from uavnav.jobs.sweep_ray import run_ray
 
         run_ray(cells, grids, out, address)
     else:

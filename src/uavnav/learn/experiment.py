@@ -4,7 +4,7 @@
 The compiled trainer advances all seeds in chunks of episodes; after each chunk a checkpoint
 may be written, so ``--resume`` continues a killed run from its last checkpoint and, because a
 seed's run does not depend on where it was paused, ends with the same metrics as a run that was
-never interrupted. The run folder itself is :mod:`uavnav.train_run`'s.
+never interrupted. The run folder itself is :mod:`uavnav.jobs.train_run`'s.
 """
 
 from __future__ import annotations

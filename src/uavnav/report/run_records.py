@@ -128,7 +128,7 @@ class RunData:
     learned, rolled out greedily (``success``, ``steps``, ``outcome``, ``gamma``, …). None for
     runs written before it was recorded."""
     unknown_map: dict[str, dict[str, Any]] = field(default_factory=dict)
-    """``navigate/NAME.json`` of a run with a sensor (:mod:`uavnav.compare_unknown`): every
+    """``navigate/NAME.json`` of a run with a sensor (:mod:`uavnav.jobs.compare_unknown`): every
     learner and reference flown through it, in navigate.json's format. Empty without one."""
     missing: dict[str, str] = field(default_factory=dict)
     """Learners the run lists (manifest ``variants``) or began, but that have no ``eval.json``

@@ -1,6 +1,6 @@
 """The report's rows on the map never seen: every learner and reference flown through the sensor.
 
-Reads a compare run's ``navigate/NAME.json`` (:mod:`uavnav.compare_unknown`) and gives, per
+Reads a compare run's ``navigate/NAME.json`` (:mod:`uavnav.jobs.compare_unknown`) and gives, per
 row, the per-seed values and their mean with a bootstrap interval over seeds (the report's
 resamples, confidence and seed): success, steps over the oracle's (successful seeds), collisions
 with the TRUE map and replans; and the decision time's mean and max over every decision.
