@@ -62,6 +62,50 @@ def _imports(path: Path) -> list[tuple[str, int]]:
     return found
 
 
+def _runtime_imports(path: Path, modules: set[str]) -> set[str]:
+    """The uavnav modules ``path`` imports when it runs, at the top or inside a function; those
+    under ``if TYPE_CHECKING:`` never run and are left out. ``from uavnav.mdp import core``
+    imports the module ``uavnav.mdp.core``; ``from uavnav.maps import GridMap`` the package."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    typing_only = {
+        id(inner)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+        for stmt in node.body
+        for inner in ast.walk(stmt)
+    }
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            named = [f"{node.module}.{alias.name}" for alias in node.names]
+            found |= {n if n in modules else node.module for n in named}
+        elif isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+    return {n for n in found if n in modules}
+
+
+def _import_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of ``graph`` (module → the modules it imports) as a path, or None."""
+    done: set[str] = set()
+    for root in sorted(graph):
+        stack, on_path = [(root, iter(sorted(graph[root])))], [root]
+        while stack:
+            module, targets = stack[-1]
+            target = next(targets, None)
+            if target is None:
+                stack.pop()
+                on_path.pop()
+                done.add(module)
+            elif target in on_path:
+                return [*on_path[on_path.index(target) :], target]
+            elif target not in done:
+                stack.append((target, iter(sorted(graph.get(target, ())))))
+                on_path.append(target)
+    return None
+
+
 def test_every_top_level_module_has_a_layer() -> None:
     tops = {p.stem for p in SRC.glob("*.py") if p.stem != "__init__"}
     tops |= {p.name for p in SRC.iterdir() if (p / "__init__.py").is_file()}
@@ -83,3 +127,27 @@ def test_the_check_sees_lazy_imports(tmp_path: Path) -> None:
     path = tmp_path / "lazy.py"
     path.write_text("def f():\n    from uavnav.report.png_figure import save_figure\n")
     assert _imports(path) == [("uavnav.report.png_figure", 2)]
+
+
+def test_no_import_cycle() -> None:
+    """No uavnav module imports, through others, one that imports it, not even lazily: a job
+    and its helper (a sweep and its Ray backend) share a third module instead."""
+    paths = {_module_name(p): p for p in SRC.rglob("*.py")}
+    graph = {m: _runtime_imports(p, set(paths)) - {m} for m, p in paths.items()}
+    cycle = _import_cycle(graph)
+    assert cycle is None, "an import cycle: " + " → ".join(cycle or [])
+
+
+def test_the_cycle_check_finds_a_cycle(tmp_path: Path) -> None:
+    """Lazy imports make a cycle as much as top-level ones; typing-only ones do not."""
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("def f():\n    from uavnav.b import g\n")
+    b.write_text(
+        "from typing import TYPE_CHECKING\nfrom uavnav import a\n"
+        "if TYPE_CHECKING:\n    from uavnav.c import C\n"
+    )
+    modules = {"uavnav", "uavnav.a", "uavnav.b", "uavnav.c"}
+    graph = {"uavnav.a": _runtime_imports(a, modules), "uavnav.b": _runtime_imports(b, modules)}
+    assert graph == {"uavnav.a": {"uavnav.b"}, "uavnav.b": {"uavnav.a"}}
+    assert _import_cycle(graph) == ["uavnav.a", "uavnav.b", "uavnav.a"]
+    assert _import_cycle({"uavnav.a": {"uavnav.b"}, "uavnav.b": set()}) is None

@@ -22,7 +22,9 @@ the costliest first; every cell's files are the same bits as with one worker.
 
 With ``backend="ray"`` (the optional extra ``uavnav[ray]``) the same cells run as Ray Tune
 trials; the Tune experiment lives in ``DIR/ray`` and is restored with ``Tuner.restore`` when the
-sweep is run again after a crash. Results land in the same table.
+sweep is run again after a crash. Results land in the same table. A cell itself (its record,
+training it, reading its rows back) is :mod:`uavnav.jobs.sweep_cell`'s, which both backends
+import.
 """
 
 from __future__ import annotations
@@ -32,7 +34,6 @@ import io
 import itertools
 import json
 import re
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
@@ -45,6 +46,7 @@ from uavnav.config.describe import field_default
 from uavnav.config.user_files import read_yaml
 from uavnav.errors import ConfigError, RunFolderError, UavnavError
 from uavnav.io import write_text
+from uavnav.jobs.sweep_cell import SweepCell, cell_done, cell_rows, run_cell
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps.grid import GridMap
 
@@ -61,20 +63,6 @@ RESULT_COLUMNS = (
     "greedy_steps",
     "astar_steps",
 )
-
-
-@dataclass(frozen=True)
-class SweepCell:
-    """One (variant, map, hyperparameters) point; all seeds of the sweep train in it."""
-
-    name: str
-    """Folder name under ``DIR/cells`` (unique, filesystem-safe)."""
-    variant: str
-    map_label: str
-    map_spec: str
-    params: tuple[tuple[str, Any], ...]
-    """(dotted key, value) of each grid axis."""
-    config: TrainConfig
 
 
 @dataclass(frozen=True)
@@ -200,36 +188,6 @@ def sweep_cells(sweep: SweepConfig) -> tuple[list[SweepCell], dict[str, GridMap]
     return cells, grids
 
 
-def cell_done(folder: Path) -> bool:
-    """A finished cell has its eval.json."""
-    return (folder / "eval.json").is_file()
-
-
-def run_cell(
-    cell: SweepCell,
-    grid: GridMap,
-    folder: Path,
-    progress: bool = False,
-    report: Callable[[int], object] | None = None,
-) -> None:
-    """Train one cell (all seeds in one vmapped run), resuming a partial folder; ``report`` is
-    called with the episodes done after every chunk."""
-    from uavnav.jobs.train_run import train_run
-
-    if cell_done(folder):
-        return
-    resume = (folder / "manifest.json").is_file() and (folder / "checkpoints").is_dir()
-    train_run(
-        grid,
-        cell.config,
-        folder,
-        resume=resume,
-        force=not resume,
-        progress=progress,
-        on_chunk=report,
-    )
-
-
 def run_cells_in_workers(
     cells: list[SweepCell],
     grids: dict[str, GridMap],
@@ -255,28 +213,6 @@ def run_cells_in_workers(
         if not cell_done(cells_dir / cell.name)
     ]
     run_jobs(jobs, workers, progress=progress, desc="cells")
-
-
-def cell_rows(cell: SweepCell, folder: Path) -> list[dict[str, Any]]:
-    """The results rows of a finished cell, read back from its eval.json and metrics.csv."""
-    evaluation = json.loads((folder / "eval.json").read_text())
-    final: dict[int, float] = {}
-    with open(folder / "metrics.csv", newline="") as handle:
-        for row in csv.DictReader(handle):
-            final[int(row["seed"])] = float(row["success_rate"])  # the last row of each seed wins
-    rows = []
-    for seed in evaluation["seeds"]:
-        row: dict[str, Any] = {"cell": cell.name, "variant": cell.variant, "map": cell.map_label}
-        row.update({k: v for k, v in cell.params})
-        row.update(
-            seed=seed["seed"],
-            final_success_rate=final[int(seed["seed"])],
-            greedy_success=int(bool(seed["success"])),
-            greedy_steps=seed["steps"],
-            astar_steps=evaluation["astar_steps"],
-        )
-        rows.append(row)
-    return rows
 
 
 def write_results(out: Path, sweep: SweepConfig, rows: list[dict[str, Any]]) -> Path:

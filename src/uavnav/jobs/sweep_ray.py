@@ -2,7 +2,7 @@
 
 One trial per unfinished cell; the Tune experiment lives in ``DIR/ray`` and is restored with
 ``Tuner.restore`` when the sweep is run again after a crash. Each trial trains its cell with
-:func:`uavnav.jobs.sweep.run_cell`, so the files are those of the local backend.
+:func:`uavnav.jobs.sweep_cell.run_cell`, so the files are those of the local backend.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from uavnav.errors import ConfigError, RunFolderError
-from uavnav.jobs.sweep import SweepCell, cell_done
+from uavnav.jobs.sweep_cell import SweepCell, cell_done
 from uavnav.maps.grid import GridMap
 
 
@@ -48,7 +48,7 @@ def run_ray(
         map_files[label] = str(grid.save(out / "maps" / f"{label}.npz").resolve())
 
     def trainable(config: dict[str, Any]) -> dict[str, Any]:
-        from uavnav.jobs.sweep import cell_rows, run_cell
+        from uavnav.jobs.sweep_cell import cell_rows, run_cell
 
         cell = by_name[config["cell"]]
         grid = GridMap.load(map_files[cell.map_label], name=cell.map_label)
