@@ -309,7 +309,7 @@ def _refused_after_opening(*args, **kwargs):
             ["compare", "{a}", "--variants", "dqn", "--episodes", "10", "--no-progress"],
             "uavnav.jobs.compare.references",
         ),
-        (["train-generalist", "--episodes", "10"], "uavnav.learn.generalist.generate_many"),
+        (["train-generalist", "--episodes", "10"], "uavnav.jobs.train_generalist.generate_many"),
     ],
 )
 @pytest.mark.parametrize("existing", [False, True])

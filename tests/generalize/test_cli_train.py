@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-import uavnav.learn.generalist as generalist
+import uavnav.jobs.train_generalist as job
 from uavnav.cli import app
 from uavnav.learn.generalist import GeneralistConfig
 
@@ -21,7 +21,7 @@ def captured(monkeypatch: pytest.MonkeyPatch) -> list[GeneralistConfig]:
         configs.append(config)
         return Path(out_dir)
 
-    monkeypatch.setattr(generalist, "train_generalist", fake_train)
+    monkeypatch.setattr(job, "train_generalist", fake_train)
     return configs
 
 

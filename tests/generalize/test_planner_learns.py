@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from uavnav.jobs.held_out import evaluate_checkpoint
-from uavnav.learn.generalist import generalist_config, train_generalist
+from uavnav.jobs.train_generalist import train_generalist
+from uavnav.learn.generalist import generalist_config
 
 CUPS = ["maps.structures=[cup,lid]", "maps.structure_prob=1", "maps.density=0.05"]
 

@@ -9,7 +9,8 @@ import pytest
 
 from uavnav.errors import RunFolderError
 from uavnav.jobs.held_out import evaluate_checkpoint
-from uavnav.learn.generalist import generalist_config, train_generalist
+from uavnav.jobs.train_generalist import train_generalist
+from uavnav.learn.generalist import generalist_config
 from uavnav.learn.policy import load_policy
 
 from .conftest import TINY

@@ -124,7 +124,8 @@ def test_train_run_refuses_before_opening_the_folder(tmp_path: Path) -> None:
 
 
 def test_train_generalist_refuses_with_the_generalist_field_name(tmp_path: Path) -> None:
-    from uavnav.learn.generalist import generalist_config, train_generalist
+    from uavnav.jobs.train_generalist import train_generalist
+    from uavnav.learn.generalist import generalist_config
 
     cfg = generalist_config(overrides=["train.learner.buffer_size=1073741824"])
     with pytest.raises(ConfigError, match=r"train\.learner\.buffer_size=1073741824 makes"):

@@ -50,7 +50,8 @@ def train_generalist(
     `uavnav evaluate` use seeds from 1,000,000 on. Writes config.yaml, manifest.json
     (kind "generalist"), metrics.csv, tb/ and checkpoints/.
     """
-    from uavnav.learn.generalist import generalist_config, train_generalist
+    from uavnav.jobs.train_generalist import train_generalist
+    from uavnav.learn.generalist import generalist_config
 
     cfg = generalist_config(config, set_, **_train_fields(variant, seeds, episodes, train_maps))
     with options.resumable(out), kept_as_found(out):
