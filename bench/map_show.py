@@ -111,7 +111,7 @@ def viewer_sizes(grid: GridMap, folder: Path) -> dict[str, tuple[float, float]]:
     was (every unit face, float64 vertices, int64 triangles)."""
     import plotly.graph_objects as go
 
-    from uavnav.report.run_records import RunData
+    from uavnav.report.run_data import RunData
     from uavnav.report.viewer import write_viewer
     from uavnav.report.voxels import quad_mesh, unit_faces
 

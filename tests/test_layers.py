@@ -4,8 +4,8 @@ The order is the pipeline's: a map becomes an MDP, a learner learns it, a planne
 reference paths and waypoints, a trajectory is solved through them, flown, exported and
 reported. Above the report sit the jobs that join several layers into a run folder, and above
 them the command line. The shared base (errors, I/O, config loading, worker processes, the
-package root) may be imported from anywhere and imports no layer; run folders (``runs``) know a
-map's digest, so they sit just above ``maps``.
+package root) may be imported from anywhere and imports no layer; run folders (``run_folder``)
+know a map's digest, so they sit just above ``maps``.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ LAYERS: dict[str, int] = {
     "config": 0,
     "workers": 0,
     "maps": 1,
-    "runs": 2,
+    "run_folder": 2,
     "mdp": 3,
     "learn": 4,
     "plan": 5,

@@ -15,7 +15,7 @@ from uavnav.cli import app
 from uavnav.errors import RunFolderError
 from uavnav.jobs.train_run import train_run
 from uavnav.learn.config import TrainConfig, train_config
-from uavnav.runs import METRIC_COLUMNS
+from uavnav.run_folder import METRIC_COLUMNS
 
 EPISODES, SEEDS = 60, 2  # past one progress chunk (50 episodes), so a run can stop midway
 VARIANT = "dqn-rs"  # shaped learning signal, unshaped metrics: both checked below

@@ -148,7 +148,7 @@ def test_compare_resume_on_another_map_keeps_the_references(maps, tmp_path: Path
     from uavnav.config import load_config, merged_into
     from uavnav.config.convert import to_dict
     from uavnav.jobs.compare import CompareConfig
-    from uavnav.runs import open_run_folder
+    from uavnav.run_folder import open_run_folder
 
     cfg = merged_into(
         load_config(CompareConfig, None, list(TINY)),
@@ -284,7 +284,7 @@ def test_a_flight_refused_for_a_bad_setting_leaves_no_folder(tmp_path: Path, cap
 def test_a_flight_refused_with_force_keeps_the_flight_it_would_replace(
     tmp_path: Path, capsys
 ) -> None:
-    from uavnav.runs import open_run_folder
+    from uavnav.run_folder import open_run_folder
 
     out = tmp_path / "flight"
     open_run_folder(out, {"v_max": 1.0}, kind="flight", resumable=False)

@@ -12,7 +12,7 @@ import yaml
 from uavnav.cli import main
 from uavnav.config.convert import to_dict
 from uavnav.learn.generalist import generalist_config, observation_record
-from uavnav.runs import versions
+from uavnav.run_folder import versions
 
 
 def finished_generalist(folder: Path, episodes: int) -> Path:

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from uavnav.cli import app
 from uavnav.report.config import ReportConfig
 
-from .runfolder import write_run
+from .synthetic_run import write_run
 
 #: Settings the session's report is built with (small animation, fewer resamples: fast).
 SETTINGS = {"animation_frames": 6, "resamples": 400, "success_window": 10, "smoothing_window": 5}

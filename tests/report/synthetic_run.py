@@ -17,7 +17,7 @@ import yaml
 from uavnav.config.convert import to_dict
 from uavnav.learn.config import train_config
 from uavnav.maps import MOVES, GridMap
-from uavnav.runs import METRIC_COLUMNS
+from uavnav.run_folder import METRIC_COLUMNS
 
 
 def tiny_map() -> GridMap:

@@ -10,12 +10,12 @@ import pytest
 import yaml
 
 from uavnav.errors import RunFolderError
+from uavnav.report.load_run import load_run
 from uavnav.report.paper_claims import NOTHING_ADDED
 from uavnav.report.report import render_markdown
-from uavnav.report.run_folder import load_run
 from uavnav.report.summary import summarize_run
 
-from .runfolder import write_run
+from .synthetic_run import write_run
 
 
 def report_of(root: Path) -> tuple[dict, str]:

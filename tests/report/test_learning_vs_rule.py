@@ -14,7 +14,7 @@ from uavnav.maps.grid import GridMap
 from uavnav.report.report import learning_table
 from uavnav.report.summary import summarize
 
-from .runfolder import follow, greedy_actions, tiny_map, write_run
+from .synthetic_run import follow, greedy_actions, tiny_map, write_run
 
 
 def cup_map() -> GridMap:

@@ -10,10 +10,10 @@ import pytest
 
 from uavnav.errors import RunFolderError
 from uavnav.report import build_report
-from uavnav.report.run_folder import load_run
+from uavnav.report.load_run import load_run
 from uavnav.report.summary import summarize_run
 
-from .runfolder import write_run
+from .synthetic_run import write_run
 
 #: Reports whole run folders (figures, animation): `make test-slow` (and .ci/run) runs these.
 pytestmark = pytest.mark.slow

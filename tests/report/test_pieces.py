@@ -9,7 +9,7 @@ from uavnav.maps import GridMap
 from uavnav.report.animation import GRAVITY, frame_arms, thrust_axes
 from uavnav.report.learner_views import policy_cells
 from uavnav.report.markdown import to_html
-from uavnav.report.run_records import Flight
+from uavnav.report.run_data import Flight
 from uavnav.report.style import EXTRA_COLORS, PALETTE, learner_color, learner_order
 from uavnav.report.voxels import exposed_faces, footprint_height, quad_mesh, unit_faces
 

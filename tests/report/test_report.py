@@ -17,10 +17,10 @@ from typer.testing import CliRunner
 from uavnav.cli import app
 from uavnav.errors import RunFolderError
 from uavnav.report import build_report, summarize
-from uavnav.report.run_folder import load_run
+from uavnav.report.load_run import load_run
 from uavnav.report.style import pixel_size
 
-from .runfolder import write_run
+from .synthetic_run import write_run
 
 LEARNERS = ("dqn", "proposed")
 

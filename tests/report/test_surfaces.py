@@ -12,7 +12,7 @@ import pytest
 from uavnav.maps import GridMap
 from uavnav.report.level_of_detail import max_pool, obstacle_surface
 from uavnav.report.map_figure import draw_map
-from uavnav.report.run_records import RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.viewer import VIEWER_FACES, build_viewer, write_viewer
 from uavnav.report.voxels import count_exposed, merged_faces, quad_mesh, unit_faces
 

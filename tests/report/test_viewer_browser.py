@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from uavnav.report.run_folder import load_run
+from uavnav.report.load_run import load_run
 from uavnav.report.viewer import trace_names
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

@@ -8,7 +8,7 @@ from uavnav.cli import options
 from uavnav.config.describe import field_default
 from uavnav.jobs.compare import CompareConfig
 from uavnav.maps import load_map
-from uavnav.runs import kept_as_found
+from uavnav.run_folder import kept_as_found
 
 
 def compare(

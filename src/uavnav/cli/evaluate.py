@@ -9,7 +9,7 @@ import typer
 
 from uavnav.cli import options
 from uavnav.learn.generalist import GeneralistConfig
-from uavnav.runs import kept_as_found
+from uavnav.run_folder import kept_as_found
 
 #: The defaults the help shows (the config's own; the loader applies them).
 _GENERALIST = GeneralistConfig()
@@ -125,7 +125,7 @@ def evaluate(
 
     from uavnav.errors import RunFolderError
     from uavnav.jobs.held_out import evaluate_checkpoint, write_evaluation
-    from uavnav.runs import refuse_overwrite
+    from uavnav.run_folder import refuse_overwrite
 
     json_out = Path(out)
     if json_out.suffix.lower() != ".json":

@@ -12,7 +12,7 @@ from uavnav.config import load_config
 from uavnav.errors import ConfigError
 from uavnav.plan.config import PlannerName
 from uavnav.plan.navigators import REFERENCE_NAMES
-from uavnav.runs import check_run_folder, open_run_folder
+from uavnav.run_folder import check_run_folder, open_run_folder
 
 
 def fly(

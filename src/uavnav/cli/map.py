@@ -15,7 +15,7 @@ from uavnav.maps import load_map
 from uavnav.maps.extras import INSTALL
 from uavnav.maps.grid import Cell, GridMap
 from uavnav.maps.voxelize import DEFAULT_CELL_SIZE_M, DEFAULT_UNKNOWN, VoxelConfig
-from uavnav.runs import refuse_overwrite
+from uavnav.run_folder import refuse_overwrite
 
 app = typer.Typer(help="Check, draw and convert maps.", no_args_is_help=True)
 

@@ -56,7 +56,7 @@ def navigate(
     from uavnav.jobs.navigate import Episode, check_flight_settings
     from uavnav.jobs.navigate import navigate as run_navigate
     from uavnav.maps import load_map
-    from uavnav.runs import open_run_folder
+    from uavnav.run_folder import open_run_folder
 
     saved, settings = policy_settings(policy, config, overrides, seeds)
     check_flight_settings(settings, fly, overrides)
@@ -150,7 +150,7 @@ def _trained_config(policy: str) -> Any:
     from uavnav.learn.config import TrainConfig
     from uavnav.learn.generalist import GeneralistConfig
     from uavnav.learn.policy import read_run_config
-    from uavnav.runs import read_manifest
+    from uavnav.run_folder import read_manifest
 
     folder = Path(policy)
     if not folder.is_dir():

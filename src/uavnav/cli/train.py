@@ -10,7 +10,7 @@ from uavnav.cli import options
 from uavnav.config.describe import field_default
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps import load_map
-from uavnav.runs import kept_as_found
+from uavnav.run_folder import kept_as_found
 
 #: Listed under ``uavnav train --help`` one per line (``\b``: click keeps the lines as they are,
 #: so no name is broken at a hyphen).

@@ -106,7 +106,7 @@ def trajectory(
     given["export_origin"] = {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": alt}
     settings = load_config(FlightConfig, config, overrides, options.given_flags(given))
     origin = settings.export_origin
-    from uavnav.runs import check_writable, refuse_overwrite
+    from uavnav.run_folder import check_writable, refuse_overwrite
 
     if out.exists() and not out.is_dir():
         raise TrajectoryError(f"--out {out} is a file; give a folder for the exports")

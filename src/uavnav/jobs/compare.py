@@ -36,7 +36,7 @@ from uavnav.mdp.belief import BeliefConfig
 from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
 from uavnav.mdp.sensor import SensorConfig
-from uavnav.runs import open_run_folder
+from uavnav.run_folder import open_run_folder
 from uavnav.workers import Job, check_workers, run_jobs
 
 if TYPE_CHECKING:

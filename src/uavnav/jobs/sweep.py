@@ -228,7 +228,7 @@ def write_results(out: Path, sweep: SweepConfig, rows: list[dict[str, Any]]) -> 
 
 
 def _open_sweep_folder(out: Path, sweep: SweepConfig, force: bool) -> None:
-    from uavnav.runs import open_run_folder
+    from uavnav.run_folder import open_run_folder
 
     existing = (out / "manifest.json").is_file()
     if existing and not force:

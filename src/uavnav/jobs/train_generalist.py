@@ -12,7 +12,7 @@ from uavnav.learn.generalist import GeneralistConfig, observation_record
 from uavnav.learn.train import make_train
 from uavnav.maps.generate import generate_many
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE
-from uavnav.runs import open_run_folder
+from uavnav.run_folder import open_run_folder
 
 
 def train_generalist(

@@ -29,7 +29,7 @@ from uavnav.learn.state import TrainState
 from uavnav.learn.train import make_train
 from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
-from uavnav.runs import open_run_folder
+from uavnav.run_folder import open_run_folder
 
 
 @dataclass(frozen=True)

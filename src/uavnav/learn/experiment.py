@@ -29,7 +29,7 @@ from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.state import TrainState, policy_params
 from uavnav.learn.trainer import Trainer
 from uavnav.maps.grid import GridMap
-from uavnav.runs import METRIC_COLUMNS
+from uavnav.run_folder import METRIC_COLUMNS
 
 ROLLING_WINDOW = 100
 #: Loop iterations (one environment step of every seed) between progress updates/checkpoints.

@@ -21,7 +21,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 
 from uavnav.io import atomic_path
 from uavnav.report.config import ReportConfig
-from uavnav.report.run_records import Flight, RunData
+from uavnav.report.run_data import Flight, RunData
 from uavnav.report.scene_3d import draw_obstacles_3d, draw_start_goal_3d, setup_axes_3d
 from uavnav.report.style import ANIMATION_DPI, FIGSIZE, learner_color
 

@@ -13,7 +13,7 @@ from typing import Any
 from uavnav.report.config import ReportConfig
 from uavnav.report.learner_views import plot_learner_views
 from uavnav.report.path_figures import plot_lengths, plot_top_view
-from uavnav.report.run_records import RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.training_curves import plot_curve_comparison, plot_learner_curves
 
 

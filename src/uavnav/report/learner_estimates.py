@@ -16,7 +16,7 @@ import numpy as np
 
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
-from uavnav.report.run_records import Flight, LearnerRun, RunData
+from uavnav.report.run_data import Flight, LearnerRun, RunData
 
 DEFINITIONS: dict[str, str] = {
     "episodes_to_full_success": "episodes trained until the last W episodes (W = window) all "

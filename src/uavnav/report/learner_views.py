@@ -16,7 +16,7 @@ from uavnav.maps import MOVES
 from uavnav.report.config import ReportConfig
 from uavnav.report.level_of_detail import ObstacleSurface, obstacle_surface
 from uavnav.report.png_figure import new_figure, save_figure
-from uavnav.report.run_records import LearnerRun, RunData
+from uavnav.report.run_data import LearnerRun, RunData
 from uavnav.report.scene_3d import PANEL_FACES, draw_start_goal_3d, draw_surface_3d, setup_axes_3d
 from uavnav.report.style import learner_color
 

@@ -3,7 +3,7 @@
 This is the folder's level: which learners the run lists, which of them trained to the end (the
 others are reported as missing, with why, so a killed comparison can still be reported), and
 that the files of those that did agree with each other. Every file itself is parsed by
-:mod:`uavnav.report.run_files`; a file that exists must be whole, or it is refused, naming it,
+:mod:`uavnav.report.read_files`; a file that exists must be whole, or it is refused, naming it,
 before any figure is drawn.
 """
 
@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 
 from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
-from uavnav.report.run_files import (
+from uavnav.report.read_files import (
     read_eval,
     read_flights,
     read_json,
@@ -30,7 +30,7 @@ from uavnav.report.run_files import (
     read_unknown_map_rows,
     require_file,
 )
-from uavnav.report.run_records import LearnerRun, RunData
+from uavnav.report.run_data import LearnerRun, RunData
 from uavnav.report.style import learner_order
 
 T = TypeVar("T")

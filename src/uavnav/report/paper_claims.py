@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from uavnav.report.run_records import RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.style import PAPER_LEARNERS
 

@@ -15,7 +15,7 @@ from matplotlib.patches import Patch
 
 from uavnav.report.paper_claims import PAPER_LENGTH_CELLS
 from uavnav.report.png_figure import new_figure, save_figure
-from uavnav.report.run_records import RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.style import GOAL_COLOR, REFERENCES, START_COLOR, learner_color
 from uavnav.report.voxels import footprint_height
 

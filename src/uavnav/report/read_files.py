@@ -5,7 +5,7 @@ One reader per file: ``metrics.csv``, ``eval.json`` (and its ``learning_vs_rule`
 rule and value iteration on the MDP's rewards). Each
 checks what it reads and refuses a missing or malformed file with a
 :class:`~uavnav.errors.RunFolderError` naming the file and what was expected, so no figure is
-drawn from a broken record. Which files a folder must hold is :mod:`uavnav.report.run_folder`'s.
+drawn from a broken record. Which files a folder must hold is :mod:`uavnav.report.load_run`'s.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import yaml
 from uavnav.errors import RunFolderError
 from uavnav.learn.config import TrainConfig
 from uavnav.maps import GridMap
-from uavnav.report.run_records import CURVES, Flight, GreedyEval, Reference, SeedMetrics
-from uavnav.runs import METRIC_COLUMNS
+from uavnav.report.run_data import CURVES, Flight, GreedyEval, Reference, SeedMetrics
+from uavnav.run_folder import METRIC_COLUMNS
 
 _EVAL_SEED_KEYS = ("seed", "success", "steps", "outcome", "path")
 _FLIGHT_KEYS = (

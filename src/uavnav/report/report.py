@@ -16,10 +16,10 @@ from uavnav.report.animation import write_animation
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import write_figures
 from uavnav.report.learner_estimates import DEFINITIONS
+from uavnav.report.load_run import RESUME_HINT, load_run
 from uavnav.report.markdown import to_html
-from uavnav.report.run_files import read_json
-from uavnav.report.run_folder import RESUME_HINT, load_run
-from uavnav.report.run_records import RunData
+from uavnav.report.read_files import read_json
+from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.summary import summarize_run
 from uavnav.report.unknown_map import UNKNOWN_MAP_DEFINITIONS, unknown_map_table

@@ -2,7 +2,7 @@
 
 These are plain frozen dataclasses, with no reading in them, so that figures, the viewer, the
 animation and the summary depend only on what a run holds, not on how its files are parsed
-(:mod:`uavnav.report.run_files` parses each file, :mod:`uavnav.report.run_folder` the folder).
+(:mod:`uavnav.report.read_files` parses each file, :mod:`uavnav.report.load_run` the folder).
 """
 
 from __future__ import annotations

@@ -16,9 +16,9 @@ from typing import Any
 from uavnav.learn.card import learner_card
 from uavnav.report.config import ReportConfig
 from uavnav.report.learner_estimates import DEFINITIONS, compare_proposed, summarize_learner
+from uavnav.report.load_run import load_run
 from uavnav.report.paper_claims import check_claims, planning_claims
-from uavnav.report.run_folder import load_run
-from uavnav.report.run_records import RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.unknown_map import summarize_rows
 
 #: What summary.json keeps of references.json's ``mdp_planning``.

@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
 from uavnav.report.png_figure import new_figure, save_figure
-from uavnav.report.run_records import CURVES, LearnerRun, RunData
+from uavnav.report.run_data import CURVES, LearnerRun, RunData
 from uavnav.report.style import learner_color
 
 #: Panel title and y label of each training curve.

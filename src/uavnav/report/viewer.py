@@ -16,7 +16,7 @@ import plotly.graph_objects as go
 
 from uavnav.io import atomic_path
 from uavnav.report.level_of_detail import obstacle_surface
-from uavnav.report.run_records import RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, REFERENCES, learner_color
 from uavnav.report.voxels import quad_mesh
 
