@@ -9,7 +9,7 @@ from uavnav.maps.held_out import HELD_OUT_SEED_BASE
 
 
 @pytest.mark.parametrize("kind", ["coords", "onehot"])
-def test_refuses_encodings_that_cannot_generalise(kind: str) -> None:
+def test_refuses_encodings_a_generalist_cannot_carry(kind: str) -> None:
     with pytest.raises(ConfigError, match=f"observation.kind must be 'patch'.*got '{kind}'"):
         generalist_config(overrides=[f"train.observation.kind={kind}"])
 

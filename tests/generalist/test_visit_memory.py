@@ -194,11 +194,11 @@ def test_negative_delta_is_refused_before_work(tiny_generalist: Path) -> None:
 @pytest.mark.slow
 def test_report_section_shows_every_row_and_who_decides(evaluation: dict, tmp_path: Path) -> None:
     from uavnav.jobs.held_out import write_evaluation
-    from uavnav.report.report import generalisation_section
+    from uavnav.report.report import held_out_section
 
     result = evaluation
     write_evaluation(result, tmp_path / "generalist.json")
-    lines = generalisation_section(tmp_path)
+    lines = held_out_section(tmp_path)
     for p in result["policies"]:
         row = f"| {p['label']} | {100 * p['summary']['success_rate']:.0f} |"
         assert any(line.startswith(row) for line in lines)

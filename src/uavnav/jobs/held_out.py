@@ -1,4 +1,5 @@
-"""Generalisation: a trained policy judged on maps it never saw, beside A* and the rule alone.
+"""The held-out evaluation (``uavnav evaluate``): a trained policy judged on maps it never saw,
+beside A* and the rule alone.
 
 Rows (``policies`` of the result): A* (ratio 1 by definition); each policy plain and, when it
 uses the tie-break, with the per-episode visit memory; the two references that involve no

@@ -24,7 +24,7 @@ from uavnav.maps.held_out import HELD_OUT_SEED_BASE
 from uavnav.mdp.observations import ObservationConfig
 
 #: Observation encodings a policy can carry to a map it was not trained on.
-GENERALISING_OBSERVATIONS = ("patch", "belief_patch")
+GENERALIST_OBSERVATIONS = ("patch", "belief_patch")
 
 
 #: Learner values of the generalist that differ from the one-map defaults (assumed; chosen by
@@ -126,7 +126,7 @@ class GeneralistConfig:
                 f"be ≤ {HELD_OUT_SEED_BASE:,}: seeds from there on are the held-out maps"
             )
         kind = self.train.observation.kind
-        if kind not in GENERALISING_OBSERVATIONS:
+        if kind not in GENERALIST_OBSERVATIONS:
             raise ConfigError(
                 f"train.observation.kind must be 'patch' (or, with a sensor, 'belief_patch') for "
                 f"a generalist, got {kind!r}: {kind!r} encodes where the agent is on one map, "

@@ -223,7 +223,7 @@ def _who_decides_table(policies: list[dict[str, Any]]) -> list[str]:
     return [*lines, ""]
 
 
-def generalisation_section(root: Path) -> list[str]:
+def held_out_section(root: Path) -> list[str]:
     """Held-out-map results of a generalist checkpoint (``generalist.json``), when present.
 
     One row per entry of ``policies`` (A*, each policy plain and with the visit memory, the
@@ -235,14 +235,14 @@ def generalisation_section(root: Path) -> list[str]:
         return []
     result = read_json(path, "held-out evaluation of the generalist")
     try:
-        return _generalisation_lines(root, result)
+        return _held_out_lines(root, result)
     except (KeyError, TypeError, IndexError, AttributeError, ValueError) as exc:
         raise RunFolderError(
             f"{path} is not a `uavnav evaluate` record (see docs/run-folder.md): {exc!r}"
         ) from exc
 
 
-def _generalisation_lines(root: Path, result: Any) -> list[str]:
+def _held_out_lines(root: Path, result: Any) -> list[str]:
     lines = [
         "## Generalisation to maps never seen in training",
         "",
@@ -407,7 +407,7 @@ def render_markdown(
         rel = path.relative_to(run.root).as_posix()
         out += [f"Animation: [{rel}]({rel})" if path.suffix == ".mp4" else f"![flight]({rel})", ""]
     out += ["Interactive 3D viewer: [viewer.html](viewer.html)", ""]
-    out += generalisation_section(run.root)
+    out += held_out_section(run.root)
     out += ["## Definitions", ""]
     out += [f"- `{k}`: {v}" for k, v in DEFINITIONS.items()]
     if summary["unknown_map"]:
@@ -439,7 +439,7 @@ def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Pat
     """
     cfg = config or ReportConfig()
     run = load_run(run_dir)
-    generalisation_section(run.root)  # refuse a malformed generalist.json before drawing
+    held_out_section(run.root)  # refuse a malformed generalist.json before drawing
     summary = summarize_run(run, cfg)
     write_text(run.root / "summary.json", json.dumps(summary, indent=2))
     figures = write_figures(run, summary, run.root / "figures", cfg)
