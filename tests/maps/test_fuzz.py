@@ -16,6 +16,7 @@ every run); the ``slow`` variants run :data:`SLOW_EXAMPLES` with a fresh random 
 
 from __future__ import annotations
 
+import copy
 import io
 import json
 import math
@@ -566,9 +567,13 @@ ROS_VALUES: dict[str, st.SearchStrategy] = {
 }
 
 
+#: The valid ROS map YAML, parsed once (each example mutates a copy of it).
+ROS_BASE: dict[Any, Any] = yaml.safe_load(VALID["ros.yaml"])
+
+
 @st.composite
 def ros_mappings(draw: st.DrawFn) -> dict[Any, Any]:
-    data: dict[Any, Any] = yaml.safe_load(VALID["ros.yaml"])
+    data = copy.deepcopy(ROS_BASE)
     for key in draw(st.lists(st.sampled_from(sorted(ROS_VALUES)), max_size=7, unique=True)):
         action = draw(st.integers(0, 4))
         if action == 0:

@@ -9,6 +9,8 @@ a faster trajectory lands first. GIF always (Pillow); MP4 too when ``ffmpeg`` is
 from __future__ import annotations
 
 import shutil
+import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -17,7 +19,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+from PIL import Image
 
 from uavnav.io import atomic_path
 from uavnav.report.config import ReportConfig
@@ -117,16 +119,61 @@ def write_animation(run: RunData, path: Path, config: ReportConfig | None = None
         title.set_text(f"t = {times[i]:5.1f} s  (dotted: reference, X: quadrotor{detail})")
         return artists
 
-    anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)
+    frames = _blitted_frames(fig, ax, draw, n_frames)
     path = Path(path)
     written = []
     with atomic_path(path) as tmp:
-        anim.save(tmp, writer=PillowWriter(fps=cfg.animation_fps))
+        frames[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=frames[1:],
+            duration=int(1000 / cfg.animation_fps),
+            loop=0,
+        )
     written.append(path)
     if shutil.which("ffmpeg"):
         mp4 = path.with_suffix(".mp4")
         with atomic_path(mp4) as tmp:
-            anim.save(tmp, writer=FFMpegWriter(fps=cfg.animation_fps, bitrate=900))
+            _write_mp4(frames, tmp, cfg.animation_fps)
         written.append(mp4)
     plt.close(fig)
     return written
+
+
+def _blitted_frames(
+    fig: plt.Figure, ax: plt.Axes, draw: Callable[[int], list], n_frames: int
+) -> list[Image.Image]:
+    """Every frame as an RGB image, the still scene drawn once.
+
+    The obstacles, the references and the axes do not move, so they are rendered once and
+    each frame restores that picture and draws only what ``draw(i)`` updated (the trails, the
+    frames and the title) on top: a frame costs a few lines, not the whole 3-D scene.
+    """
+    moving = draw(0)
+    for artist in moving:
+        artist.set_animated(True)
+    fig.canvas.draw()
+    still = fig.canvas.copy_from_bbox(fig.bbox)
+    width, height = fig.canvas.get_width_height()
+    frames = []
+    for i in range(n_frames):
+        fig.canvas.restore_region(still)
+        for artist in draw(i):
+            ax.draw_artist(artist)
+        rgba = Image.frombuffer(
+            "RGBA", (width, height), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1
+        )
+        frames.append(rgba.convert("RGB"))
+    return frames
+
+
+def _write_mp4(frames: list[Image.Image], path: Path, fps: int) -> None:
+    """The frames as H.264 through ffmpeg's standard input (raw RGB)."""
+    width, height = frames[0].size
+    command = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24"]
+    command += ["-s", f"{width}x{height}", "-r", str(fps), "-i", "-", "-f", "mp4"]
+    command += ["-vcodec", "libx264", "-pix_fmt", "yuv420p", "-b:v", "900k"]
+    command += ["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(path)]
+    data = b"".join(frame.tobytes() for frame in frames)
+    subprocess.run(command, input=data, check=True)
