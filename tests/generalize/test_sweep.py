@@ -141,10 +141,11 @@ def test_tiny_sweep_on_local_ray_gives_the_same_table(tmp_path: Path) -> None:
 def test_a_killed_ray_sweep_is_restored_and_gives_the_same_table(tmp_path: Path) -> None:
     # Kill the whole sweep (driver and its local Ray cluster) once a first cell has finished
     # and Tune has saved a restorable experiment; rerunning restores it (Tuner.restore) and the
-    # table equals a local run's.
+    # table equals a local run's. Four cells: Tune runs at most one per core, so cells are still
+    # to run when the first one's files appear.
     from ray import tune
 
-    config = _tiny_sweep_file(tmp_path, rates=(1e-3, 5e-4, 3e-4, 2e-4, 1e-4, 5e-5))
+    config = _tiny_sweep_file(tmp_path, rates=(1e-3, 5e-4, 3e-4, 1e-4))
     local = run_sweep(load_sweep(config), tmp_path / "local")
     out = tmp_path / "ray"
     script = (

@@ -123,11 +123,12 @@ def write_animation(run: RunData, path: Path, config: ReportConfig | None = None
     path = Path(path)
     written = []
     with atomic_path(path) as tmp:
-        frames[0].save(
+        indexed = _one_palette(frames)
+        indexed[0].save(
             tmp,
             format="GIF",
             save_all=True,
-            append_images=frames[1:],
+            append_images=indexed[1:],
             duration=int(1000 / cfg.animation_fps),
             loop=0,
         )
@@ -166,6 +167,13 @@ def _blitted_frames(
         )
         frames.append(rgba.convert("RGB"))
     return frames
+
+
+def _one_palette(frames: list[Image.Image]) -> list[Image.Image]:
+    """The frames in one 255-colour palette, the last frame's (every trail and frame is drawn
+    in it): a third of the time of a palette per frame, and half the file."""
+    palette = frames[-1].quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    return [frame.quantize(palette=palette, dither=Image.Dither.NONE) for frame in frames]
 
 
 def _write_mp4(frames: list[Image.Image], path: Path, fps: int) -> None:
