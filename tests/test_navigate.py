@@ -15,6 +15,8 @@ from tests.cli.test_errors import assert_usage_error, run_main
 from uavnav.config.convert import to_dict
 from uavnav.learn.config import train_config
 from uavnav.maps.grid import GridMap
+from uavnav.mdp.belief import BeliefConfig
+from uavnav.mdp.belief_growth import read_belief
 from uavnav.plan.navigators import RuleNavigator, View
 from uavnav.plan.replan import replan_astar
 
@@ -84,6 +86,23 @@ def test_the_belief_file_and_the_scans(dstar_run: Path) -> None:
     reach = np.linalg.norm(points[finite] - [tx, ty, tz], axis=1)
     assert np.all(reach <= 5.0 + 1e-4)  # no return: exactly range_max along the beam
     assert np.isclose(reach, 5.0, atol=1e-4).any()
+
+
+def test_the_recorded_growth_replays_to_the_final_belief(dstar_run: Path) -> None:
+    """The change list of each D* Lite episode, replayed, gives the final belief's known and
+    occupied cells exactly (the belief the file also holds whole)."""
+    data = json.loads((dstar_run / "navigate.json").read_text())
+    cfg = BeliefConfig(**data["belief"])
+    for e in data["episodes"]:
+        record = read_belief(dstar_run / f"belief_seed{e['seed']}.npz")
+        growth = record.growth
+        assert growth is not None and growth.last_step == e["steps"]
+        assert np.all(np.diff(growth.step) >= 0) and growth.step.max() <= e["steps"]
+        *_, last = growth.replay(record.known.size)
+        final = record.final_states(cfg)
+        assert np.array_equal(last, final)
+        assert np.array_equal(last != 0, record.known.reshape(-1))
+        assert (final == 2).any() and (final == 1).any()
 
 
 def test_every_reference_runs_and_the_oracle_is_the_lower_bound(tmp_path: Path, capsys) -> None:

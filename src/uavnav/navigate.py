@@ -8,8 +8,9 @@ whole true map instead (the known-map world), which times its decisions where no
 
 The folder holds ``navigate.json`` (the resolved sensor and belief model, one record per episode:
 success, steps, the oracle's steps, collisions with the TRUE map, replans, decision time, the
-true path), ``belief_seed{K}.npz`` (the final belief: ``log_odds``, ``known``, ``shape``) and,
-with ``--scans``, every scan as ``scans/seed{K}/{step:05d}.pcd`` (:mod:`uavnav.export.pcd`).
+true path), ``belief_seed{K}.npz`` (the final belief: ``log_odds``, ``known``, ``shape``, and how
+it grew, a change list a step: :mod:`uavnav.mdp.belief_growth`), and, with ``--scans``,
+every scan as ``scans/seed{K}/{step:05d}.pcd`` (:mod:`uavnav.export.pcd`).
 With ``--fly`` every episode is also flown as its map was discovered
 (:mod:`uavnav.flight.receding_horizon`, :mod:`uavnav.flight.discovered`): ``flight_seed{K}.json``
 and, with ``--trials N``, ``monte_carlo_seed{K}.json``. An episode that does not reach the goal
@@ -36,10 +37,11 @@ from uavnav.export.pcd import write_scan_pcd
 from uavnav.flight.discovered import check_flyable, discovered_flight, discovered_trials
 from uavnav.flight.mission import FlightConfig
 from uavnav.flight.receding_horizon import HorizonConfig, RecedingHorizon
-from uavnav.io import atomic_path, write_json
+from uavnav.io import write_json
 from uavnav.maps.grid import GridMap
 from uavnav.mdp import core, unknown
 from uavnav.mdp.belief import BeliefConfig, occupied
+from uavnav.mdp.belief_growth import BeliefGrowth, GrowthRecorder, belief_file, write_belief
 from uavnav.mdp.sensor import HEADINGS, Sensor, SensorConfig
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import Decision, Navigator, View
@@ -124,6 +126,9 @@ class Episode:
     expansions: int
     decision_ms: list[float]
     path: list[list[int]]
+    growth: BeliefGrowth | None = None
+    """How the belief grew, step by step (None on a known map); not in ``navigate.json``: it
+    goes to ``belief_seed{K}.npz``."""
 
     def to_json(self) -> dict[str, Any]:
         ms = self.decision_ms
@@ -196,11 +201,13 @@ class World:
         replans = expansions = collisions = 0
         path = [list(grid.start)]
         outcome = "timeout"
+        growth = None
         if self.known_map:
             env = core.reset(self.params)
             known = np.ones(grid.shape, bool)
         else:
             state = self._reset(self.params, jax.random.PRNGKey(seed))
+            growth = GrowthRecorder(grid.n_cells)
             if scans is not None:
                 self._write_scan(scans / "00000.pcd", state)
         for t in range(1, self.cfg.mdp.max_steps + 1):
@@ -209,6 +216,7 @@ class World:
                 view = View(grid.occupancy, known, cell, grid.goal)
             else:
                 blocked, seen, est = (np.asarray(v) for v in self._look(state))
+                growth.see(len(path) - 1, seen, blocked)  # the belief after the last move
                 view = View(blocked, seen, tuple(int(v) for v in est), grid.goal)
             start = time.perf_counter()
             decision = navigator.decide(view)
@@ -234,6 +242,9 @@ class World:
             if bool(result.terminated) or bool(result.truncated):
                 outcome = core.OUTCOME_NAMES[code] if bool(result.terminated) else "timeout"
                 break
+        if growth is not None:
+            blocked, seen, _ = (np.asarray(v) for v in self._look(state))
+            growth.see(len(path) - 1, seen, blocked)  # the final move's scan
         success = outcome == "goal"
         episode = Episode(
             seed=seed,
@@ -246,6 +257,7 @@ class World:
             expansions=expansions,
             decision_ms=times,
             path=path,
+            growth=None if growth is None else growth.growth(),
         )
         return episode, None if self.known_map else state.belief
 
@@ -326,13 +338,7 @@ def navigate(
             record["flight"] = _fly_episode(grid, record, planner, cfg, out, trials, trial_records)
         episodes.append(record)
         if belief is not None:
-            with atomic_path(out / f"belief_seed{seed}.npz") as tmp:
-                np.savez_compressed(
-                    tmp,
-                    log_odds=np.asarray(belief.log_odds),
-                    known=np.asarray(belief.known),
-                    shape=np.asarray(grid.shape),
-                )
+            write_belief(belief_file(out, seed), belief.log_odds, belief.known, episode.growth)
         if progress is not None:
             progress(episode)
     data = {
