@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 from tests.cli.test_errors import assert_usage_error, run_main
+from tests.report.test_belief_viewer import page_frames, point_count
 
 from uavnav.config.convert import to_dict
 from uavnav.learn.config import train_config
@@ -103,6 +104,26 @@ def test_the_recorded_growth_replays_to_the_final_belief(dstar_run: Path) -> Non
         assert np.array_equal(last, final)
         assert np.array_equal(last != 0, record.known.reshape(-1))
         assert (final == 2).any() and (final == 1).any()
+
+
+def test_the_viewer_plays_every_step(dstar_run: Path) -> None:
+    """viewer.html: a scene a seed, a frame a step (step 0 the first scan), the last frame's
+    believed-occupied cells the final belief's."""
+    data = json.loads((dstar_run / "navigate.json").read_text())
+    page = (dstar_run / "viewer.html").read_text()
+    scenes = page_frames(page)
+    assert len(scenes) == len(data["episodes"]) == 2
+    assert page.count("plotly.js v") == 1  # inlined once, for every scene
+    for e, frames in zip(data["episodes"], scenes, strict=True):
+        assert [f["name"] for f in frames] == [str(t) for t in range(e["steps"] + 1)]
+        final = read_belief(dstar_run / f"belief_seed{e['seed']}.npz").final_states(
+            BeliefConfig(**data["belief"])
+        )
+        occupied, free, path, drone = frames[-1]["data"]
+        assert occupied["name"].startswith("believed occupied")
+        assert point_count(occupied) == int((final == 2).sum())
+        assert point_count(free) == int((final == 1).sum())
+        assert point_count(path) == e["steps"] + 1 and point_count(drone) == 1
 
 
 def test_every_reference_runs_and_the_oracle_is_the_lower_bound(tmp_path: Path, capsys) -> None:

@@ -7,7 +7,9 @@ navigator of :mod:`uavnav.plan.navigators` (D* Lite, replanned A*, mdp-planning,
 oracle) once per seed through the run's sensor, the seed drawing the noise, so that every row
 meets the same noise on the same seed. Each row is written as ``navigate/NAME.json`` in
 ``navigate.json``'s format (:mod:`uavnav.navigate`), which the report reads (success, steps
-over the oracle's, collisions with the TRUE map, replans, decision time).
+over the oracle's, collisions with the TRUE map, replans, decision time), and the first seed's
+belief with its growth as ``navigate/NAME_belief_seed{K}.npz``, which the report's belief viewer
+plays (``viewer_unknown.html``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from uavnav.io import write_json
 from uavnav.maps.grid import GridMap
+from uavnav.mdp.belief_growth import belief_file, write_belief
 from uavnav.navigate import NavigateConfig, World, episode_summary, sensor_record
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import REFERENCE_NAMES, Navigator, reference_navigator
@@ -41,11 +44,19 @@ def row(
     navigators: list[tuple[int, Navigator]],
     learned: bool,
     oracle_steps: int,
+    beliefs: Path | None = None,
 ) -> dict[str, Any]:
     """``navigate.json``'s data of one row: each (seed, navigator) flown once, with that seed's
     noise (a learner has one network per seed; a reference the same navigator for every seed);
-    ``oracle_steps``: A*'s on the true map."""
-    episodes = [world.run(nav, seed, oracle_steps, None)[0].to_json() for seed, nav in navigators]
+    ``oracle_steps``: A*'s on the true map. With ``beliefs`` (a folder), the first seed's
+    belief and its growth go to ``beliefs/{name}_belief_seed{K}.npz`` (the belief viewer's)."""
+    runs = [world.run(nav, seed, oracle_steps, None) for seed, nav in navigators]
+    if beliefs is not None and runs and runs[0][1] is not None:
+        (episode, belief), seed = runs[0], navigators[0][0]
+        write_belief(
+            belief_file(beliefs, seed, name), belief.log_odds, belief.known, episode.growth
+        )
+    episodes = [episode.to_json() for episode, _ in runs]
     return {
         "map": world.grid.describe(),
         "policy": name,
@@ -90,12 +101,13 @@ def navigate_rows(grid: GridMap, config: CompareConfig, out: Path) -> list[str]:
         target = out / FOLDER / f"{variant}.json"
         if not target.is_file():
             navigators = learner_navigators(out / "train" / variant, variant)
-            write_json(target, row(world, variant, navigators, True, oracle_steps))
+            data = row(world, variant, navigators, True, oracle_steps, out / FOLDER)
+            write_json(target, data)
     for name in REFERENCE_NAMES:
         names.append(name)
         target = out / FOLDER / f"{name}.json"
         if not target.is_file():
             navigator = reference_navigator(name, grid)
             shared = [(seed, navigator) for seed in config.seeds]
-            write_json(target, row(world, name, shared, False, oracle_steps))
+            write_json(target, row(world, name, shared, False, oracle_steps, out / FOLDER))
     return names

@@ -9,8 +9,9 @@ whole true map instead (the known-map world), which times its decisions where no
 The folder holds ``navigate.json`` (the resolved sensor and belief model, one record per episode:
 success, steps, the oracle's steps, collisions with the TRUE map, replans, decision time, the
 true path), ``belief_seed{K}.npz`` (the final belief: ``log_odds``, ``known``, ``shape``, and how
-it grew, a change list a step: :mod:`uavnav.mdp.belief_growth`), and, with ``--scans``,
-every scan as ``scans/seed{K}/{step:05d}.pcd`` (:mod:`uavnav.export.pcd`).
+it grew, a change list a step: :mod:`uavnav.mdp.belief_growth`), ``viewer.html`` (the belief
+played step by step beside the true map: :mod:`uavnav.report.belief_viewer`) and, with
+``--scans``, every scan as ``scans/seed{K}/{step:05d}.pcd`` (:mod:`uavnav.export.pcd`).
 With ``--fly`` every episode is also flown as its map was discovered
 (:mod:`uavnav.flight.receding_horizon`, :mod:`uavnav.flight.discovered`): ``flight_seed{K}.json``
 and, with ``--trials N``, ``monte_carlo_seed{K}.json``. An episode that does not reach the goal
@@ -45,6 +46,7 @@ from uavnav.mdp.belief_growth import BeliefGrowth, GrowthRecorder, belief_file, 
 from uavnav.mdp.sensor import HEADINGS, Sensor, SensorConfig
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import Decision, Navigator, View
+from uavnav.report.belief_viewer import played_episode, write_belief_viewer
 
 #: Most bytes one episode's belief and scan may take before a run is refused (the belief is
 #: 5 bytes a cell; the scan's traversal about 24 bytes a cell visited per beam).
@@ -327,6 +329,7 @@ def navigate(
     world = World(grid, cfg)
     episodes = []
     trial_records = []
+    played = []
     for seed in cfg.seeds:
         folder = out / "scans" / f"seed{seed}" if scans and not world.known_map else None
         planner = RecedingHorizon(grid, navigator, cfg.flight, cfg.horizon) if fly else None
@@ -339,6 +342,7 @@ def navigate(
         episodes.append(record)
         if belief is not None:
             write_belief(belief_file(out, seed), belief.log_odds, belief.known, episode.growth)
+            played.append(played_episode(f"{navigator.name}, seed {seed}", record, episode.growth))
         if progress is not None:
             progress(episode)
     data = {
@@ -356,6 +360,9 @@ def navigate(
             "horizon": to_dict(cfg.horizon),
             "summary": flight_summary(episodes, trial_records),
         }
+    if played:
+        title = f"uavnav navigate: {navigator.name} on '{grid.name}', the belief step by step"
+        write_belief_viewer(grid, played, out / "viewer.html", title)
     write_json(out / "navigate.json", data)
     return data
 

@@ -80,6 +80,7 @@ RUN_ENTRIES: dict[str, frozenset[str]] = {
             "animation.gif",
             "animation.mp4",
             "viewer.html",
+            "viewer_unknown.html",
             "report.md",
             "report.html",
             "summary.json",
@@ -112,7 +113,14 @@ RUN_ENTRIES: dict[str, frozenset[str]] = {
         }
     ),
     "navigate": frozenset(
-        {"config.yaml", "manifest.json", "navigate.json", "belief_seed*.npz", "scans"}
+        {
+            "config.yaml",
+            "manifest.json",
+            "navigate.json",
+            "belief_seed*.npz",
+            "scans",
+            "viewer.html",
+        }
     ),
     "flight": frozenset(
         {

@@ -10,10 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from tests.cli.test_errors import assert_usage_error, run_main
+from tests.report.test_belief_viewer import page_frames, point_count
 from typer.testing import CliRunner
 
 from uavnav.cli import app
 from uavnav.maps.grid import GridMap
+from uavnav.mdp.belief import BeliefConfig
+from uavnav.mdp.belief_growth import read_belief
 
 SENSE = ["--set", "sensor.kind=lidar", "--set", "observation.kind=belief_patch"]
 
@@ -123,3 +126,24 @@ def test_the_report_tabulates_the_rows(run_dir: Path) -> None:
     report = (run_dir / "report.md").read_text()
     assert "## On the map never seen: through the sensor" in report
     assert "| oracle | 2 | 100 [100, 100] | 1.000 [1.000, 1.000] |" in report
+
+
+@pytest.mark.slow
+def test_the_belief_viewer_plays_each_rows_first_seed(run_dir: Path) -> None:
+    """viewer_unknown.html, linked from the report: the learners, then D* Lite and the oracle
+    (then the other references), each its first seed's episode, a frame a step."""
+    order = ["proposed", "proposed-plus", "dstar-lite", "oracle", "replan-astar"]
+    order += ["mdp-planning", "rule"]
+    page = (run_dir / "viewer_unknown.html").read_text()
+    scenes = page_frames(page)
+    assert len(scenes) == len(order)
+    at = [page.index(f"{name}, seed 0") for name in order]
+    assert at == sorted(at)
+    for name, frames in zip(order, scenes, strict=True):
+        row = json.loads((run_dir / "navigate" / f"{name}.json").read_text())
+        record = read_belief(run_dir / "navigate" / f"{name}_belief_seed0.npz")
+        assert len(frames) == row["episodes"][0]["steps"] + 1 == record.growth.last_step + 1
+        final = record.final_states(BeliefConfig(**row["belief"]))
+        assert point_count(frames[-1]["data"][0]) == int((final == 2).sum())
+    assert not list((run_dir / "navigate").glob("*_belief_seed1.npz"))  # the first seed only
+    assert "[viewer_unknown.html](viewer_unknown.html)" in (run_dir / "report.md").read_text()

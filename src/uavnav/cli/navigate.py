@@ -22,7 +22,8 @@ def navigate(
         "sensor needs --set sensor.kind=none: the known map).",
     ),
     out: Path = options.out_option(
-        "Run folder for navigate.json, belief_seed{K}.npz, scans/ and (--fly) flight_seed{K}.json."
+        "Run folder for navigate.json, belief_seed{K}.npz, viewer.html (the belief step by "
+        "step), scans/ and (--fly) flight_seed{K}.json."
     ),
     seeds: int | None = options.seeds_option(1, "one episode each, its own sensor noise"),
     scans: bool = typer.Option(

@@ -13,6 +13,7 @@ from typing import Any
 from uavnav.errors import RunFolderError
 from uavnav.io import write_text
 from uavnav.report.animation import write_animation
+from uavnav.report.belief_viewer import write_unknown_viewer
 from uavnav.report.config import ReportConfig
 from uavnav.report.figures import write_figures
 from uavnav.report.learner_estimates import DEFINITIONS
@@ -327,6 +328,9 @@ def unknown_map_section(run: RunData, summary: dict[str, Any], conf: str) -> lis
         "",
         *unknown_map_table(rows, conf),
         "",
+        "What each row's first seed believed, step by step, beside the true map and its path: "
+        "[viewer_unknown.html](viewer_unknown.html)",
+        "",
     ]
 
 
@@ -434,8 +438,9 @@ def render_markdown(
 def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Path:
     """Rebuild everything a compare run shows from its files; returns ``report.html``'s path.
 
-    Writes ``figures/*.png``, ``animation.gif`` (+ ``.mp4`` with ffmpeg), ``viewer.html``,
-    ``summary.json``, ``report.md`` and ``report.html`` into ``run_dir``.
+    Writes ``figures/*.png``, ``animation.gif`` (+ ``.mp4`` with ffmpeg), ``viewer.html``
+    (with a sensor also ``viewer_unknown.html``), ``summary.json``, ``report.md`` and
+    ``report.html`` into ``run_dir``.
     """
     cfg = config or ReportConfig()
     run = load_run(run_dir)
@@ -445,6 +450,7 @@ def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Pat
     figures = write_figures(run, summary, run.root / "figures", cfg)
     animation = write_animation(run, run.root / "animation.gif", cfg)
     write_viewer(run, run.root / "viewer.html")
+    write_unknown_viewer(run, run.root / "viewer_unknown.html")
     markdown = render_markdown(run, summary, figures, animation)
     write_text(run.root / "report.md", markdown)
     return write_text(
