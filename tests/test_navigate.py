@@ -11,10 +11,13 @@ import numpy as np
 import pytest
 import yaml
 from tests.cli.test_errors import assert_usage_error, run_main
+from tests.report.test_belief_viewer import page_frames, point_count
 
 from uavnav.config.convert import to_dict
 from uavnav.learn.config import train_config
 from uavnav.maps.grid import GridMap
+from uavnav.mdp.belief import BeliefConfig
+from uavnav.mdp.belief_growth import read_belief
 from uavnav.plan.navigators import RuleNavigator, View
 from uavnav.plan.replan import replan_astar
 
@@ -84,6 +87,43 @@ def test_the_belief_file_and_the_scans(dstar_run: Path) -> None:
     reach = np.linalg.norm(points[finite] - [tx, ty, tz], axis=1)
     assert np.all(reach <= 5.0 + 1e-4)  # no return: exactly range_max along the beam
     assert np.isclose(reach, 5.0, atol=1e-4).any()
+
+
+def test_the_recorded_growth_replays_to_the_final_belief(dstar_run: Path) -> None:
+    """The change list of each D* Lite episode, replayed, gives the final belief's known and
+    occupied cells exactly (the belief the file also holds whole)."""
+    data = json.loads((dstar_run / "navigate.json").read_text())
+    cfg = BeliefConfig(**data["belief"])
+    for e in data["episodes"]:
+        record = read_belief(dstar_run / f"belief_seed{e['seed']}.npz")
+        growth = record.growth
+        assert growth is not None and growth.last_step == e["steps"]
+        assert np.all(np.diff(growth.step) >= 0) and growth.step.max() <= e["steps"]
+        *_, last = growth.replay(record.known.size)
+        final = record.final_states(cfg)
+        assert np.array_equal(last, final)
+        assert np.array_equal(last != 0, record.known.reshape(-1))
+        assert (final == 2).any() and (final == 1).any()
+
+
+def test_the_viewer_plays_every_step(dstar_run: Path) -> None:
+    """viewer.html: a scene a seed, a frame a step (step 0 the first scan), the last frame's
+    believed-occupied cells the final belief's."""
+    data = json.loads((dstar_run / "navigate.json").read_text())
+    page = (dstar_run / "viewer.html").read_text()
+    scenes = page_frames(page)
+    assert len(scenes) == len(data["episodes"]) == 2
+    assert page.count("plotly.js v") == 1  # inlined once, for every scene
+    for e, frames in zip(data["episodes"], scenes, strict=True):
+        assert [f["name"] for f in frames] == [str(t) for t in range(e["steps"] + 1)]
+        final = read_belief(dstar_run / f"belief_seed{e['seed']}.npz").final_states(
+            BeliefConfig(**data["belief"])
+        )
+        occupied, free, path, drone = frames[-1]["data"]
+        assert occupied["name"].startswith("believed occupied")
+        assert point_count(occupied) == int((final == 2).sum())
+        assert point_count(free) == int((final == 1).sum())
+        assert point_count(path) == e["steps"] + 1 and point_count(drone) == 1
 
 
 def test_every_reference_runs_and_the_oracle_is_the_lower_bound(tmp_path: Path, capsys) -> None:
