@@ -25,6 +25,7 @@ LAYERS: dict[str, int] = {
     "workers": 0,
     "maps": 1,
     "runs": 2,
+    "records": 2,  # the JSON files of a run folder, one module per file kind
     "mdp": 3,
     "learn": 4,
     "plan": 5,

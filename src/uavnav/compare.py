@@ -36,6 +36,7 @@ from uavnav.mdp.belief import BeliefConfig
 from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
 from uavnav.mdp.sensor import SensorConfig
+from uavnav.records.eval_file import EvalFile, read_eval
 from uavnav.runs import open_run_folder
 from uavnav.workers import Job, check_workers, run_jobs
 
@@ -265,16 +266,16 @@ def references_gamma(config: CompareConfig) -> float:
     return config.train_config(name).learner.gamma
 
 
-def fly_learner(grid: GridMap, evaluation: dict, flight: FlightConfig) -> list[dict]:
+def fly_learner(grid: GridMap, evaluation: EvalFile, flight: FlightConfig) -> list[dict]:
     """flight.json records of every seed whose greedy rollout reached the goal."""
     from uavnav.flight.mission import fly_path
 
     records = []
-    for entry in evaluation["seeds"]:
-        if entry["success"]:
+    for entry in evaluation.seeds:
+        if entry.success:
             records.append(
                 fly_path(
-                    grid, entry["path"], flight, label=evaluation["variant"], seed=entry["seed"]
+                    grid, entry.path.tolist(), flight, label=evaluation.variant, seed=entry.seed
                 )
             )
     return records
@@ -287,9 +288,9 @@ def train_learner(
     *,
     progress: bool = False,
     report: Callable[[int], object] | None = None,
-) -> dict:
+) -> EvalFile:
     """Train one learner of a comparison into ``folder`` (continuing a started one); its
-    eval.json content. ``report``: called with the episodes done after every chunk."""
+    eval.json record. ``report``: called with the episodes done after every chunk."""
     from uavnav.train_run import train_run
 
     again = (folder / "manifest.json").is_file()
@@ -373,7 +374,6 @@ def compare(
     held-out random maps beside this run's one-map ``proposed`` policy (the paper's coordinate
     encoding) and A*, into ``generalist.json`` / ``generalist.png``, which the report shows.
     """
-    import json
 
     check_workers(workers)
     grid.require_reachable()
@@ -413,7 +413,7 @@ def compare(
     for variant in config.learners():
         folder = out / "train" / variant
         if (folder / "eval.json").is_file():
-            evaluation = json.loads((folder / "eval.json").read_text())
+            evaluation = read_eval(folder / "eval.json")
         else:
             evaluation = train_learner(
                 grid, config.train_config(variant), folder, progress=progress

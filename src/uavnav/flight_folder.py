@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from uavnav.errors import ConfigError
+from uavnav.errors import ConfigError, RunFolderError
 from uavnav.export.crazyswarm import write_crazyswarm_parts
 from uavnav.export.csv import write_trajectory_csv
 from uavnav.export.qgc import write_qgc_plan, write_qgc_wpl
@@ -22,6 +22,7 @@ from uavnav.flight.mission import Flight, FlightConfig
 from uavnav.io import write_text
 from uavnav.maps.grid import GridMap
 from uavnav.plan.waypoints import as_cells
+from uavnav.records.eval_file import read_eval
 
 
 def paths_from_eval(grid: GridMap, eval_path: str | Path) -> list[tuple[str, int, np.ndarray]]:
@@ -29,31 +30,26 @@ def paths_from_eval(grid: GridMap, eval_path: str | Path) -> list[tuple[str, int
     goal; the file must describe the same map (shape, start, goal)."""
     eval_path = Path(eval_path)
     try:
-        data = json.loads(eval_path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        data = read_eval(eval_path)
+    except RunFolderError as exc:
         raise ConfigError(f"--path {eval_path}: not a readable eval.json ({exc})") from exc
-    if not isinstance(data, dict) or not isinstance(data.get("seeds"), list):
-        raise ConfigError(f"--path {eval_path}: expected an eval.json with a 'seeds' list")
-    described = data.get("map", {})
+    described = data.map or {}
     for key, value in (("shape", grid.shape), ("start", grid.start), ("goal", grid.goal)):
         if key in described and list(described[key]) != list(value):
             raise ConfigError(
                 f"--path {eval_path}: its map {key} {described[key]} differs from the map "
                 f"flown ({list(value)}); pass the map it was trained on"
             )
-    label = str(data.get("variant", eval_path.parent.name or "eval"))
     found = []
-    for i, entry in enumerate(data["seeds"]):
-        if not isinstance(entry, dict) or "path" not in entry:
-            raise ConfigError(f"--path {eval_path}: seeds[{i}] lacks a 'path'")
-        if entry.get("success") or entry.get("outcome") == "goal":
-            cells = as_cells(entry["path"], f"{eval_path} seeds[{i}].path")
+    for i, entry in enumerate(data.seeds):
+        if entry.success or entry.outcome == "goal":
+            cells = as_cells(entry.path, f"{eval_path} seeds[{i}].path")
             if tuple(cells[-1]) != grid.goal:
                 raise ConfigError(
                     f"--path {eval_path}: seeds[{i}] is marked successful but its path ends at "
                     f"{tuple(cells[-1].tolist())}, not the goal {grid.goal}"
                 )
-            found.append((label, int(entry.get("seed", i)), cells))
+            found.append((data.variant, entry.seed, cells))
     if not found:
         raise ConfigError(f"--path {eval_path}: no seed's greedy rollout reached the goal")
     return found

@@ -47,6 +47,7 @@ from uavnav.errors import ConfigError, RunFolderError, UavnavError
 from uavnav.io import write_text
 from uavnav.learn.config import VARIANTS, TrainConfig, train_config
 from uavnav.maps.grid import GridMap
+from uavnav.records.eval_file import read_eval
 
 #: Where a sweep's cells run: worker processes here, or Ray Tune trials (``uavnav[ray]``).
 SweepBackend = Literal["local", "ray"]
@@ -259,21 +260,21 @@ def run_cells_in_workers(
 
 def cell_rows(cell: SweepCell, folder: Path) -> list[dict[str, Any]]:
     """The results rows of a finished cell, read back from its eval.json and metrics.csv."""
-    evaluation = json.loads((folder / "eval.json").read_text())
+    evaluation = read_eval(folder / "eval.json")
     final: dict[int, float] = {}
     with open(folder / "metrics.csv", newline="") as handle:
         for row in csv.DictReader(handle):
             final[int(row["seed"])] = float(row["success_rate"])  # the last row of each seed wins
     rows = []
-    for seed in evaluation["seeds"]:
+    for seed in evaluation.seeds:
         row: dict[str, Any] = {"cell": cell.name, "variant": cell.variant, "map": cell.map_label}
         row.update({k: v for k, v in cell.params})
         row.update(
-            seed=seed["seed"],
-            final_success_rate=final[int(seed["seed"])],
-            greedy_success=int(bool(seed["success"])),
-            greedy_steps=seed["steps"],
-            astar_steps=evaluation["astar_steps"],
+            seed=seed.seed,
+            final_success_rate=final[seed.seed],
+            greedy_success=int(seed.success),
+            greedy_steps=seed.steps,
+            astar_steps=evaluation.astar_steps,
         )
         rows.append(row)
     return rows

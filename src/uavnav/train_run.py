@@ -12,8 +12,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from uavnav.config.convert import to_dict
-from uavnav.io import write_json
 from uavnav.learn.bank import map_bank
 from uavnav.learn.config import TrainConfig, learner_switches
 from uavnav.learn.experiment import (
@@ -29,6 +30,7 @@ from uavnav.learn.state import TrainState
 from uavnav.learn.train import make_train
 from uavnav.maps.grid import GridMap
 from uavnav.plan.astar import astar
+from uavnav.records.eval_file import EvalFile, GreedyEval, write_eval
 from uavnav.runs import open_run_folder
 
 
@@ -39,36 +41,31 @@ class TrainOutcome:
     config: TrainConfig
     state: TrainState
     rows: list[dict[str, object]]
-    evaluation: dict[str, object]
+    evaluation: EvalFile
     seconds: float
     env_steps: int
 
 
-def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> dict[str, object]:
-    """eval.json content: each seed's greedy roll-out and greedy action field, the A* optimum
+def evaluate_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> EvalFile:
+    """eval.json's record: each seed's greedy roll-out and greedy action field, the A* optimum
     and, for a tie-break learner, how much of its roll-out is learned."""
-    if config.sensor.kind != "none":
-        return {
-            "variant": config.variant,
-            "switches": learner_switches(config.learner),
-            "map": grid.describe(),
-            "astar_steps": astar(grid).steps,
-            "sensor": to_dict(config.sensor),
-            "seeds": sensing_seeds(config, state, grid),
-        }
-    evaluation: dict[str, object] = {
-        "variant": config.variant,
-        "switches": learner_switches(config.learner),
-        "map": grid.describe(),
-        "astar_steps": astar(grid).steps,
-        "seeds": greedy_seeds(config, state, grid),
-    }
-    if config.learner.tiebreak:
-        evaluation["learning_vs_rule"] = learning_vs_rule(config, state, grid)
-    return evaluation
+    sensing = config.sensor.kind != "none"
+    return EvalFile(
+        variant=config.variant,
+        switches=learner_switches(config.learner),
+        map=grid.describe(),
+        astar_steps=astar(grid).steps,
+        seeds=(sensing_seeds if sensing else greedy_seeds)(config, state, grid),
+        sensor=to_dict(config.sensor) if sensing else None,
+        learning_vs_rule=(
+            learning_vs_rule(config, state, grid)
+            if config.learner.tiebreak and not sensing
+            else None
+        ),
+    )
 
 
-def sensing_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> list[dict[str, object]]:
+def sensing_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> tuple[GreedyEval, ...]:
     """Each seed's greedy episode in the map seen through its sensor (the seed draws the noise):
     eval.json's ``seeds`` of a run with a sensor. No greedy action field: with a sensor the
     action at a cell depends on what was seen on the way there."""
@@ -84,16 +81,9 @@ def sensing_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> list
     for i, seed in enumerate(config.seeds):
         steps = int(batch.steps[i])
         outcome = OUTCOME_NAMES[int(batch.outcome[i])]
-        seeds.append(
-            {
-                "seed": seed,
-                "success": outcome == "goal",
-                "steps": steps,
-                "outcome": outcome,
-                "path": batch.paths[i, : steps + 1].tolist(),
-            }
-        )
-    return seeds
+        path = np.asarray(batch.paths[i, : steps + 1])
+        seeds.append(GreedyEval(seed, outcome == "goal", steps, outcome, path, None))
+    return tuple(seeds)
 
 
 def train_run(
@@ -145,7 +135,7 @@ def train_run(
     if out_dir is not None:
         write_metrics_csv(out_dir / "metrics.csv", rows)
         write_tensorboard(out_dir / "tb", rows)
-        write_json(out_dir / "eval.json", evaluation)
+        write_eval(out_dir / "eval.json", evaluation)
     return TrainOutcome(
         config=config,
         state=state,

@@ -173,13 +173,17 @@ def test_eval_json_flies_only_seeds_that_reached_the_goal(paper, tmp_path):
         tmp_path,
         paper,
         [
-            {"seed": 0, "success": False, "outcome": "timeout", "path": cells[:5]},
-            {"seed": 3, "success": True, "outcome": "goal", "path": cells},
+            {"seed": 0, "success": False, "steps": 4, "outcome": "timeout", "path": cells[:5]},
+            {"seed": 3, "success": True, "steps": len(cells) - 1, "outcome": "goal", "path": cells},
         ],
     )
     found = paths_from_eval(paper, path)
     assert [(label, seed) for label, seed, _ in found] == [("proposed", 3)]
-    failed = _eval_file(tmp_path, paper, [{"seed": 0, "success": False, "path": cells[:5]}])
+    failed = _eval_file(
+        tmp_path,
+        paper,
+        [{"seed": 0, "success": False, "steps": 4, "outcome": "timeout", "path": cells[:5]}],
+    )
     with pytest.raises(ConfigError, match="no seed"):
         paths_from_eval(paper, failed)
     other = load_map("paper").replace(goal=(8, 8, 4))
@@ -189,7 +193,11 @@ def test_eval_json_flies_only_seeds_that_reached_the_goal(paper, tmp_path):
 
 def test_cli_fly_writes_the_run_folder(paper, tmp_path):
     cells = astar(paper).cells.tolist()
-    eval_path = _eval_file(tmp_path, paper, [{"seed": 1, "success": True, "path": cells}])
+    eval_path = _eval_file(
+        tmp_path,
+        paper,
+        [{"seed": 1, "success": True, "steps": len(cells) - 1, "outcome": "goal", "path": cells}],
+    )
     out = tmp_path / "run"
     runner = CliRunner()
     result = runner.invoke(app, ["fly", "paper", "--path", str(eval_path), "--out", str(out)])

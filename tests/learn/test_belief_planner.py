@@ -118,8 +118,8 @@ def test_proposed_plus_with_a_lidar_learns_a_tunnel() -> None:
     )
     state = make_train(cfg, map_bank(grid), grid.cell_size).train(seed_keys(cfg.seeds))
     evaluation = evaluate_seeds(cfg, state, grid)
-    for seed in evaluation["seeds"]:
-        assert seed["success"] and seed["steps"] == 6, seed
+    for seed in evaluation.seeds:
+        assert seed.success and seed.steps == 6, seed
 
 
 def test_a_planner_started_at_the_mdp_s_rewards_flies_a_tunnel_before_any_update() -> None:
@@ -137,8 +137,8 @@ def test_a_planner_started_at_the_mdp_s_rewards_flies_a_tunnel_before_any_update
             seeds=(0,),
         )
         state = make_train(cfg, map_bank(grid), grid.cell_size).init(seed_keys(cfg.seeds))
-        seed = evaluate_seeds(cfg, state, grid)["seeds"][0]
-        steps[init] = seed["steps"] if seed["success"] else None
+        seed = evaluate_seeds(cfg, state, grid).seeds[0]
+        steps[init] = seed.steps if seed.success else None
         card = learner_card(cfg, grid.shape)
         assert any("MDP's own rewards" in b for b in card.built_in) == (init == "mdp")
     assert steps["mdp"] == 6

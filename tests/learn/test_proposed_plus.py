@@ -106,8 +106,8 @@ def test_exploring_starts_begin_on_free_cells_and_evaluation_at_the_start() -> N
     assert grid.goal not in starts
     assert grid.start in starts and len(set(starts)) > 5  # the map's start and elsewhere
     out = train_run(grid, cfg, None, progress=False)
-    for seed in out.evaluation["seeds"]:
-        assert tuple(seed["path"][0]) == grid.start
+    for seed in out.evaluation.seeds:
+        assert tuple(seed.path[0]) == grid.start
 
 
 @pytest.mark.slow
@@ -117,8 +117,8 @@ def test_proposed_plus_learns_the_detour_preset() -> None:
     cfg = train_config("proposed-plus", episodes=2000, seeds=[0, 1, 2])
     out = train_run(grid, cfg, None, progress=False)
     optimum = astar(grid).steps
-    good = [s["success"] and s["steps"] <= 1.1 * optimum for s in out.evaluation["seeds"]]
-    assert sum(good) >= 2, out.evaluation["seeds"]
+    good = [s.success and s.steps <= 1.1 * optimum for s in out.evaluation.seeds]
+    assert sum(good) >= 2, out.evaluation.seeds
 
 
 #: proposed-plus v3 (the MLP with every switch of its time on), where the mechanics of the

@@ -85,6 +85,6 @@ def test_a_learner_with_a_lidar_learns_a_corridor() -> None:
     )
     state = make_train(cfg, map_bank(grid), grid.cell_size).train(seed_keys(cfg.seeds))
     evaluation = evaluate_seeds(cfg, state, grid)
-    assert evaluation["sensor"]["kind"] == "lidar"
-    for seed in evaluation["seeds"]:
-        assert seed["success"] and seed["steps"] == 6, seed
+    assert evaluation.sensor is not None and evaluation.sensor["kind"] == "lidar"
+    for seed in evaluation.seeds:
+        assert seed.success and seed.steps == 6, seed

@@ -54,9 +54,9 @@ def train(
         "episodes": cfg.episodes,
         "env_steps": result.env_steps,
         "seconds": round(result.seconds, 2),
-        "greedy_success": [s["success"] for s in result.evaluation["seeds"]],  # type: ignore[index]
-        "greedy_steps": [s["steps"] for s in result.evaluation["seeds"]],  # type: ignore[index]
-        "astar_steps": result.evaluation["astar_steps"],
+        "greedy_success": [s.success for s in result.evaluation.seeds],
+        "greedy_steps": [s.steps for s in result.evaluation.seeds],
+        "astar_steps": result.evaluation.astar_steps,
         "out": out,
     }
     typer.echo(json.dumps(summary))

@@ -29,6 +29,7 @@ from uavnav.learn.initial_state import seed_keys
 from uavnav.learn.state import TrainState, policy_params
 from uavnav.learn.trainer import Trainer
 from uavnav.maps.grid import GridMap
+from uavnav.records.eval_file import DeltaProbe, GreedyEval, LearningVsRule, ProbeRollout
 from uavnav.runs import METRIC_COLUMNS
 
 ROLLING_WINDOW = 100
@@ -104,7 +105,7 @@ def write_tensorboard(folder: Path, rows: list[dict[str, object]]) -> None:
         writer.close()
 
 
-def greedy_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> list[dict[str, object]]:
+def greedy_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> tuple[GreedyEval, ...]:
     """Each seed's greedy roll-out from the start and its greedy action field (eval.json's
     ``seeds``)."""
     seeds = []
@@ -113,16 +114,16 @@ def greedy_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> list[
         field = policy_field(params, grid, config)
         roll = greedy_rollout(params, grid, config)
         seeds.append(
-            {
-                "seed": seed,
-                "success": roll.success,
-                "steps": roll.steps,
-                "outcome": roll.outcome,
-                "path": roll.path.tolist(),
-                "greedy_actions": field.tolist(),
-            }
+            GreedyEval(
+                seed,
+                roll.success,
+                roll.steps,
+                roll.outcome,
+                np.asarray(roll.path),
+                np.asarray(field),
+            )
         )
-    return seeds
+    return tuple(seeds)
 
 
 #: Tie-break δ values at which a trained tie-break learner is also rolled out greedily: 0 is the
@@ -130,7 +131,7 @@ def greedy_seeds(config: TrainConfig, state: TrainState, grid: GridMap) -> list[
 DELTA_PROBES = (0.0, 0.5, 1.0, 5.0, 20.0)
 
 
-def learning_vs_rule(config: TrainConfig, state: TrainState, grid: GridMap) -> dict[str, object]:
+def learning_vs_rule(config: TrainConfig, state: TrainState, grid: GridMap) -> LearningVsRule:
     """How much of a tie-break learner's greedy roll-out is learned, per seed.
 
     ``rule_agreement``: the share of its greedy moves (at its own δ) that equal the learning-free
@@ -160,18 +161,14 @@ def learning_vs_rule(config: TrainConfig, state: TrainState, grid: GridMap) -> d
 
     own = rolled(None)
     learned = rolled(0.0)
-    return {
-        "tiebreak_delta": config.learner.tiebreak_delta,
-        "rule_agreement": [r["rule_agreements"] / max(r["steps"], 1) for r in own],  # type: ignore[operator]
-        "learned_only": [{k: r[k] for k in ("seed", "success", "steps")} for r in learned],
-        "delta_probe": [
-            {
-                "delta": d,
-                "seeds": [{k: r[k] for k in ("seed", "success", "steps")} for r in rolled(d)],
-            }
-            for d in DELTA_PROBES
-        ],
-    }
+    return LearningVsRule(
+        tiebreak_delta=config.learner.tiebreak_delta,
+        rule_agreement=tuple(r["rule_agreements"] / max(r["steps"], 1) for r in own),  # type: ignore[operator]
+        learned_only=tuple(ProbeRollout.from_json(r) for r in learned),
+        delta_probe=tuple(
+            DeltaProbe(d, tuple(ProbeRollout.from_json(r) for r in rolled(d))) for d in DELTA_PROBES
+        ),
+    )
 
 
 def run_chunks(

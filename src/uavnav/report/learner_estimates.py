@@ -144,31 +144,32 @@ def learning_vs_rule(run: RunData, learner: LearnerRun, config: ReportConfig) ->
     """How much of a tie-break learner's result is learned: its agreement with the rule, the
     network alone (δ = 0), whether its path is the rule's, and its greedy success at each probed
     δ (same networks)."""
-    rec = learner.learning_vs_rule or {}
+    rec = learner.learning_vs_rule
+    assert rec is not None  # only tie-break learners have one
     seeds = sorted(learner.evals)
-    alone = {int(r["seed"]): r for r in rec["learned_only"]}
+    alone = {r.seed: r for r in rec.learned_only}
     rule_cells = run.rule.get("rule", {}).get("cells")
     same = [
         float(rule_cells is not None and np.array_equal(learner.evals[s].path, rule_cells))
         for s in seeds
     ]
     return {
-        "tiebreak_delta": rec.get("tiebreak_delta"),
-        "rule_agreement": _metric(seeds, [float(v) for v in rec["rule_agreement"]], config),
-        "learned_only_success": _metric(seeds, [float(alone[s]["success"]) for s in seeds], config),
+        "tiebreak_delta": rec.tiebreak_delta,
+        "rule_agreement": _metric(seeds, [float(v) for v in rec.rule_agreement], config),
+        "learned_only_success": _metric(seeds, [float(alone[s].success) for s in seeds], config),
         "learned_only_steps": _metric(
             seeds,
-            [float(alone[s]["steps"]) if alone[s]["success"] else math.nan for s in seeds],
+            [float(alone[s].steps) if alone[s].success else math.nan for s in seeds],
             config,
         ),
         "same_path_as_rule": _metric(seeds, same, config),
         "delta_probe": [
             {
-                "delta": p["delta"],
-                "greedy_success": sum(bool(r["success"]) for r in p["seeds"]) / len(p["seeds"]),
-                "greedy_steps": [r["steps"] if r["success"] else None for r in p["seeds"]],
+                "delta": p.delta,
+                "greedy_success": sum(bool(r.success) for r in p.seeds) / len(p.seeds),
+                "greedy_steps": [r.steps if r.success else None for r in p.seeds],
             }
-            for p in rec["delta_probe"]
+            for p in rec.delta_probe
         ],
     }
 

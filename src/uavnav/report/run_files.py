@@ -1,17 +1,16 @@
 """Parse each file of a compare run folder (docs/run-folder.md) into its typed records.
 
-One reader per file: ``metrics.csv``, ``eval.json`` (and its ``learning_vs_rule``), a learner's
-``config.yaml``, ``flight/<variant>.json`` and ``references.json`` (planners, the learning-free
-rule and value iteration on the MDP's rewards). Each
-checks what it reads and refuses a missing or malformed file with a
-:class:`~uavnav.errors.RunFolderError` naming the file and what was expected, so no figure is
-drawn from a broken record. Which files a folder must hold is :mod:`uavnav.report.run_folder`'s.
+One reader per file: ``metrics.csv``, a learner's ``config.yaml``, ``flight/<variant>.json``
+and ``references.json`` (planners, the learning-free rule and value iteration on the MDP's
+rewards); ``eval.json`` is :mod:`uavnav.records.eval_file`'s. Each checks what it reads and
+refuses a missing or malformed file with a :class:`~uavnav.errors.RunFolderError` naming the
+file and what was expected, so no figure is drawn from a broken record. Which files a folder
+must hold is :mod:`uavnav.report.run_folder`'s.
 """
 
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -21,11 +20,11 @@ import yaml
 
 from uavnav.errors import RunFolderError
 from uavnav.learn.config import TrainConfig
-from uavnav.maps import GridMap
-from uavnav.report.run_records import CURVES, Flight, GreedyEval, Reference, SeedMetrics
+from uavnav.records.json_file import cells_array as _cells
+from uavnav.records.json_file import read_json, require_file
+from uavnav.report.run_records import CURVES, Flight, Reference, SeedMetrics
 from uavnav.runs import METRIC_COLUMNS
 
-_EVAL_SEED_KEYS = ("seed", "success", "steps", "outcome", "path")
 _FLIGHT_KEYS = (
     "label",
     "seed",
@@ -42,25 +41,6 @@ _FLIGHT_KEYS = (
 RULE_REFERENCES = ("rule", "rule_memory")
 
 
-def require_file(path: Path, what: str) -> Path:
-    """``path`` if it exists; else a RunFolderError saying the folder is not a finished run."""
-    if not path.exists():
-        raise RunFolderError(
-            f"{path} is missing: {path.parent if what != 'folder' else path} is not a finished "
-            f"`uavnav compare` run ({what} expected, see docs/run-folder.md)"
-        )
-    return path
-
-
-def read_json(path: Path, what: str) -> Any:
-    """The JSON in ``path``; missing, unreadable or not JSON → RunFolderError naming ``what``."""
-    require_file(path, what)
-    try:
-        return json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise RunFolderError(f"{path} is not valid JSON ({what}): {exc}") from exc
-
-
 def read_run_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
     """A YAML file uavnav wrote in a run folder, as a mapping and its text; unreadable, corrupt
     or not a mapping → RunFolderError (the user files of maps and configs are read strictly by
@@ -75,15 +55,6 @@ def read_run_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
     if not isinstance(data, dict):
         raise RunFolderError(f"{path} must hold a YAML mapping ({what})")
     return data, text
-
-
-def _cells(value: Any, where: str, *, allow_empty: bool = False) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.size == 0 and allow_empty:
-        return arr.reshape(0, 3)
-    if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
-        raise RunFolderError(f"{where} must be a non-empty list of [x, y, z] triples")
-    return arr
 
 
 def read_metrics(path: Path, variant: str, episodes: int | None = None) -> dict[int, SeedMetrics]:
@@ -164,52 +135,6 @@ def _read_metric_rows(path: Path, variant: str) -> dict[int, list[dict[str, str]
                     f"{path} line {line}: seed {row['seed']!r} is not an integer"
                 ) from None
     return rows
-
-
-def read_eval(path: Path, grid: GridMap) -> dict[int, GreedyEval]:
-    """Parse ``eval.json``; greedy action fields must have the map's shape (a run with a
-    sensor has none)."""
-    data = read_json(path, "greedy evaluation")
-    seeds = data.get("seeds") if isinstance(data, dict) else None
-    if not isinstance(seeds, list) or not seeds:
-        raise RunFolderError(f"{path} must hold a non-empty list under 'seeds'")
-    sensing = (data.get("sensor") or {}).get("kind", "none") != "none"
-    out: dict[int, GreedyEval] = {}
-    for i, rec in enumerate(seeds):
-        where = f"{path} seeds[{i}]"
-        lacking = [
-            k for k in (*_EVAL_SEED_KEYS, *(() if sensing else ("greedy_actions",))) if k not in rec
-        ]
-        if lacking:
-            raise RunFolderError(f"{where} lacks key(s) {lacking}")
-        if rec["outcome"] not in ("goal", "obstacle", "timeout"):
-            raise RunFolderError(
-                f"{where}: outcome {rec['outcome']!r}, expected goal, obstacle or timeout"
-            )
-        seed = int(rec["seed"])
-        path_cells = _cells(rec["path"], f"{where}.path").astype(np.int64)
-        if sensing:
-            out[seed] = GreedyEval(
-                seed, bool(rec["success"]), int(rec["steps"]), str(rec["outcome"]), path_cells, None
-            )
-            continue
-        actions = np.asarray(rec["greedy_actions"], dtype=np.int64)
-        if actions.shape != grid.shape:
-            raise RunFolderError(
-                f"{where}: greedy_actions has shape {actions.shape}, expected the map's "
-                f"{grid.shape}"
-            )
-        if actions.min() < -1 or actions.max() > 5:
-            raise RunFolderError(f"{where}: greedy_actions must be -1 (obstacle) or 0..5")
-        out[seed] = GreedyEval(
-            seed=seed,
-            success=bool(rec["success"]),
-            steps=int(rec["steps"]),
-            outcome=str(rec["outcome"]),
-            path=path_cells,
-            greedy_actions=actions,
-        )
-    return out
 
 
 def read_flights(path: Path) -> list[Flight]:
@@ -301,22 +226,6 @@ def read_learner_config(path: Path) -> TrainConfig:
 
     require_file(path, "the learner's resolved config")
     return read_run_config(path, TrainConfig)
-
-
-def read_learning_vs_rule(path: Path, evals: dict[int, GreedyEval]) -> dict[str, Any] | None:
-    """``learning_vs_rule`` of ``eval.json``, checked against its seeds (None when absent)."""
-    data = read_json(path, "greedy evaluation")
-    rec = data.get("learning_vs_rule") if isinstance(data, dict) else None
-    if rec is None:
-        return None
-    keys = ("rule_agreement", "learned_only", "delta_probe")
-    if not isinstance(rec, dict) or any(k not in rec for k in keys):
-        raise RunFolderError(f"{path}: learning_vs_rule must hold {list(keys)}")
-    if len(rec["rule_agreement"]) != len(evals) or len(rec["learned_only"]) != len(evals):
-        raise RunFolderError(
-            f"{path}: learning_vs_rule lists another number of seeds than 'seeds' ({len(evals)})"
-        )
-    return rec
 
 
 def read_unknown_map_rows(folder: Path) -> dict[str, dict[str, Any]]:

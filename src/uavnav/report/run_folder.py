@@ -16,12 +16,11 @@ from typing import Any, TypeVar
 
 from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
+from uavnav.records.eval_file import read_eval
 from uavnav.report.run_files import (
-    read_eval,
     read_flights,
     read_json,
     read_learner_config,
-    read_learning_vs_rule,
     read_mdp_planning,
     read_metrics,
     read_references,
@@ -137,7 +136,8 @@ def load_run(run_dir: str | Path) -> RunData:
             missing[name] = unfinished_reason(folder)
             continue
         metrics = read_metrics(folder / "metrics.csv", name, _learner_episodes(folder))
-        evals = _whole(folder / "eval.json", read_eval, grid)
+        evaluation = read_eval(folder / "eval.json", grid.shape)
+        evals = evaluation.by_seed()
         if set(evals) != set(metrics):
             raise RunFolderError(
                 f"{folder}: eval.json has seeds {sorted(evals)}, metrics.csv {sorted(metrics)}; "
@@ -156,7 +156,7 @@ def load_run(run_dir: str | Path) -> RunData:
             metrics=metrics,
             evals=evals,
             flights=flights,
-            learning_vs_rule=_whole(folder / "eval.json", read_learning_vs_rule, evals),
+            learning_vs_rule=evaluation.learning_vs_rule,
             config=read_learner_config(folder / "config.yaml"),
         )
     if not learners:

@@ -2,7 +2,9 @@
 
 These are plain frozen dataclasses, with no reading in them, so that figures, the viewer, the
 animation and the summary depend only on what a run holds, not on how its files are parsed
-(:mod:`uavnav.report.run_files` parses each file, :mod:`uavnav.report.run_folder` the folder).
+(:mod:`uavnav.records` and :mod:`uavnav.report.run_files` parse each file,
+:mod:`uavnav.report.run_folder` the folder). A seed's greedy roll-out is ``eval.json``'s own
+record (:class:`~uavnav.records.eval_file.GreedyEval`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from uavnav.learn.config import TrainConfig
 from uavnav.maps import GridMap
+from uavnav.records.eval_file import GreedyEval, LearningVsRule
 
 #: The numeric per-episode curves of ``metrics.csv``.
 CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
@@ -34,21 +37,6 @@ class SeedMetrics:
     def n_episodes(self) -> int:
         """Episodes this seed logged (a finished run: the same for every seed)."""
         return len(self.episode)
-
-
-@dataclass(frozen=True)
-class GreedyEval:
-    """One seed's greedy roll-out from ``eval.json``."""
-
-    seed: int
-    success: bool
-    steps: int
-    outcome: str
-    path: np.ndarray
-    """Visited cells (n, 3), start inclusive."""
-    greedy_actions: np.ndarray | None
-    """(R, C, A) action index per cell, −1 on obstacles; None for a run with a sensor (there
-    the action at a cell depends on what was seen on the way)."""
 
 
 @dataclass(frozen=True)
@@ -75,7 +63,7 @@ class LearnerRun:
     metrics: dict[int, SeedMetrics]
     evals: dict[int, GreedyEval]
     flights: list[Flight]
-    learning_vs_rule: dict[str, Any] | None = None
+    learning_vs_rule: LearningVsRule | None = None
     """``eval.json``'s ``learning_vs_rule`` for a tie-break learner (rule agreement, the network
     alone at δ = 0, the δ probe); None for other learners and runs written before it existed."""
     config: TrainConfig | None = None
