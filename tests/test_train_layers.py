@@ -17,7 +17,9 @@ def run_train(monkeypatch, tmp_path, *args: str):
 
     def fake_train_run(grid, cfg, out, **kwargs):
         seen["cfg"] = cfg
-        return SimpleNamespace(env_steps=0, seconds=0.0, evaluation={"seeds": [], "astar_steps": 0})
+        return SimpleNamespace(
+            env_steps=0, seconds=0.0, evaluation=SimpleNamespace(seeds=[], astar_steps=0)
+        )
 
     monkeypatch.setattr("uavnav.train_run.train_run", fake_train_run)
     result = CliRunner().invoke(app, ["train", "paper", "--out", str(tmp_path / "t"), *args])

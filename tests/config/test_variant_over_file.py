@@ -81,7 +81,9 @@ def test_no_line_when_the_flag_changes_nothing(tmp_path, flag, monkeypatch):
 
     def fake_train_run(grid, cfg, out, **kwargs):
         seen["cfg"] = cfg
-        return SimpleNamespace(env_steps=0, seconds=0.0, evaluation={"seeds": [], "astar_steps": 0})
+        return SimpleNamespace(
+            env_steps=0, seconds=0.0, evaluation=SimpleNamespace(seeds=[], astar_steps=0)
+        )
 
     monkeypatch.setattr("uavnav.train_run.train_run", fake_train_run)
     path = recorded_config(tmp_path, "dqn")
