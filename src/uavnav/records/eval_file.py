@@ -197,6 +197,7 @@ def _parse_seed(rec: Any, where: str, grid_shape: tuple[int, ...] | None) -> Gre
         raise RunFolderError(
             f"{where}: outcome {rec['outcome']!r}, expected goal, obstacle or timeout"
         )
+    path = cells_array(rec["path"], f"{where}.path").astype(np.int64)
     actions = None
     if "greedy_actions" in rec:
         actions = np.asarray(rec["greedy_actions"], dtype=np.int64)
@@ -213,7 +214,7 @@ def _parse_seed(rec: Any, where: str, grid_shape: tuple[int, ...] | None) -> Gre
         success=bool(rec["success"]),
         steps=int(rec["steps"]),
         outcome=str(rec["outcome"]),
-        path=cells_array(rec["path"], f"{where}.path").astype(np.int64),
+        path=path,
         greedy_actions=actions,
     )
 
