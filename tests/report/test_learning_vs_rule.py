@@ -11,6 +11,7 @@ import pytest
 
 from uavnav.jobs.compare import references
 from uavnav.maps.grid import GridMap
+from uavnav.records.references_file import RolloutReference
 from uavnav.report.report import learning_table
 from uavnav.report.summary import summarize
 
@@ -29,20 +30,22 @@ def cup_map() -> GridMap:
 
 def test_the_rule_fails_in_a_cup_and_a_star_does_not() -> None:
     refs = references(cup_map())
-    assert refs["astar"]["steps"] == 11  # 7 along the row, 2 out to row 1 or 5 and 2 back
-    assert refs["rule"] == {"success": False, "steps": 100, "outcome": "timeout"}
-    assert refs["rule_memory"]["success"]  # the memory walks it out of the cup
-    assert refs["rule_memory"]["steps"] > refs["astar"]["steps"]
+    assert refs.astar.steps == 11  # 7 along the row, 2 out to row 1 or 5 and 2 back
+    assert refs.rule == RolloutReference(success=False, steps=100, outcome="timeout")
+    assert refs.rule_memory is not None
+    assert refs.rule_memory.success  # the memory walks it out of the cup
+    assert refs.rule_memory.steps > refs.astar.steps
 
 
 def test_on_open_ground_the_rule_is_a_shortest_path() -> None:
     grid = GridMap(np.zeros((4, 5, 3), dtype=bool), start=(0, 0, 0), goal=(3, 4, 2), name="open")
-    rule = references(grid)["rule"]
-    cells = np.asarray(rule["cells"])
-    assert rule["success"] and rule["steps"] == 3 + 4 + 2
+    rule = references(grid).rule
+    assert rule is not None and rule.cells is not None
+    cells = rule.cells
+    assert rule.success and rule.steps == 3 + 4 + 2
     assert np.all(np.abs(np.diff(cells, axis=0)).sum(axis=1) == 1)  # unit moves
     assert tuple(cells[0]) == grid.start and tuple(cells[-1]) == grid.goal
-    assert rule["length"] == pytest.approx(np.linalg.norm([3, 4, 2]))  # pruned to one segment
+    assert rule.length == pytest.approx(np.linalg.norm([3, 4, 2]))  # pruned to one segment
 
 
 def _with_rule(root: Path, rule_arrives: bool, agreement: float) -> Path:

@@ -37,6 +37,13 @@ from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
 from uavnav.mdp.sensor import SensorConfig
 from uavnav.records.eval_file import EvalFile, read_eval
+from uavnav.records.references_file import (
+    MdpPlanningReference,
+    PlannerReference,
+    ReferencesFile,
+    RolloutReference,
+    write_references,
+)
 from uavnav.run_folder import open_run_folder
 from uavnav.workers import Job, check_workers, run_jobs
 
@@ -191,7 +198,7 @@ class CompareConfig:
 
 def references(
     grid: GridMap, mdp: MDPConfig | None = None, gamma: float | None = None
-) -> dict[str, dict[str, object]]:
+) -> ReferencesFile:
     """A* (optimal steps) and any-angle (shortest length) references, lengths after pruning,
     the learning-free rule's own greedy roll-out without (``rule``) and with (``rule_memory``)
     the per-episode visit memory, and value iteration on the MDP's own rewards with discount
@@ -201,40 +208,48 @@ def references(
     from uavnav.plan.astar import astar
 
     mdp = mdp or MDPConfig()
-    out: dict[str, dict[str, object]] = {}
-    for name, result in (("astar", astar(grid)), ("anyangle", anyangle(grid))):
-        record = result.to_json()
-        record["grid_length"] = record["length"]
-        record["length"] = round(result.pruned_length, 6)
-        out[name] = record
-    out["rule"] = rule_reference(grid, mdp, visit_memory=False)
-    out["rule_memory"] = rule_reference(grid, mdp, visit_memory=True)
+    planners = {
+        name: PlannerReference(
+            steps=result.steps,
+            length=round(result.pruned_length, 6),
+            waypoints=result.waypoints,
+            grid_length=round(result.length, 6),
+        )
+        for name, result in (("astar", astar(grid)), ("anyangle", anyangle(grid)))
+    }
     gamma = field_default(LearnerConfig, "gamma") if gamma is None else gamma
-    out["mdp_planning"] = mdp_planning_reference(grid, mdp, gamma)
-    return out
+    return ReferencesFile(
+        **planners,
+        rule=rule_reference(grid, mdp, visit_memory=False),
+        rule_memory=rule_reference(grid, mdp, visit_memory=True),
+        mdp_planning=mdp_planning_reference(grid, mdp, gamma),
+    )
 
 
-def _rollout_record(grid: GridMap, batch: RolloutBatch) -> dict[str, object]:
-    """``{"success", "steps", "outcome", "cells", "length", "grid_length", "waypoints"}`` of a
-    one-episode roll-out; the path and its lengths only when it arrives (``length`` after
-    waypoint pruning, as for the planners)."""
+def _rollout_record(grid: GridMap, batch: RolloutBatch) -> RolloutReference:
+    """A one-episode roll-out's success, steps and outcome; the path and its lengths only when
+    it arrives (``length`` after waypoint pruning, as for the planners)."""
     from uavnav.mdp.core import OUTCOME_NAMES
     from uavnav.plan.waypoints import path_length, prune_waypoints
 
     steps = int(batch.steps[0, 0])
     outcome = OUTCOME_NAMES[int(batch.outcome[0, 0])]
-    record: dict[str, object] = {"success": outcome == "goal", "steps": steps, "outcome": outcome}
-    if outcome == "goal":
-        cells = np.asarray(batch.paths[0, 0, : steps + 1])
-        waypoints = prune_waypoints(grid.occupancy, cells)
-        record["cells"] = cells.tolist()
-        record["grid_length"] = round(path_length(cells), 6)
-        record["length"] = round(path_length(waypoints), 6)
-        record["waypoints"] = waypoints.tolist()
-    return record
+    if outcome != "goal":
+        return RolloutReference(success=False, steps=steps, outcome=outcome)
+    cells = np.asarray(batch.paths[0, 0, : steps + 1])
+    waypoints = prune_waypoints(grid.occupancy, cells)
+    return RolloutReference(
+        success=True,
+        steps=steps,
+        outcome=outcome,
+        cells=cells,
+        grid_length=round(path_length(cells), 6),
+        length=round(path_length(waypoints), 6),
+        waypoints=np.asarray(waypoints),
+    )
 
 
-def rule_reference(grid: GridMap, mdp: MDPConfig, *, visit_memory: bool) -> dict[str, object]:
+def rule_reference(grid: GridMap, mdp: MDPConfig, *, visit_memory: bool) -> RolloutReference:
     """The rule alone (step to the valid neighbour nearest the goal) from the start, as
     :func:`_rollout_record`."""
     from uavnav.learn.bank import map_bank
@@ -243,19 +258,19 @@ def rule_reference(grid: GridMap, mdp: MDPConfig, *, visit_memory: bool) -> dict
     return _rollout_record(grid, rule_rollouts(map_bank(grid), mdp, visit_memory=visit_memory))
 
 
-def mdp_planning_reference(grid: GridMap, mdp: MDPConfig, gamma: float) -> dict[str, object]:
+def mdp_planning_reference(grid: GridMap, mdp: MDPConfig, gamma: float) -> MdpPlanningReference:
     """Value iteration on the MDP's own rewards (nothing learned), rolled out greedily from the
     start (:mod:`uavnav.learn.mdp_planning`): :func:`_rollout_record` plus ``gamma``, the
     ``sweeps`` made and whether they ``converged``."""
     from uavnav.learn.mdp_planning import mdp_planning_rollout
 
     batch, plan = mdp_planning_rollout(grid, mdp, gamma)
-    return {
-        **_rollout_record(grid, batch),
-        "gamma": gamma,
-        "sweeps": plan.sweeps,
-        "converged": plan.converged,
-    }
+    return MdpPlanningReference(
+        **vars(_rollout_record(grid, batch)),
+        gamma=gamma,
+        sweeps=plan.sweeps,
+        converged=plan.converged,
+    )
 
 
 def references_gamma(config: CompareConfig) -> float:
@@ -407,7 +422,9 @@ def compare(
     )
     if not resumed:
         grid.save(out / "map.npz")
-    write_json(out / "references.json", references(grid, config.mdp, references_gamma(config)))
+    write_references(
+        out / "references.json", references(grid, config.mdp, references_gamma(config))
+    )
     if workers > 1:
         train_in_workers(grid, config, out, workers, progress=progress)
     for variant in config.learners():

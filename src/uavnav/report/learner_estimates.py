@@ -148,7 +148,8 @@ def learning_vs_rule(run: RunData, learner: LearnerRun, config: ReportConfig) ->
     assert rec is not None  # only tie-break learners have one
     seeds = sorted(learner.evals)
     alone = {r.seed: r for r in rec.learned_only}
-    rule_cells = run.rule.get("rule", {}).get("cells")
+    rule = run.rule.get("rule")
+    rule_cells = None if rule is None else rule.cells
     same = [
         float(rule_cells is not None and np.array_equal(learner.evals[s].path, rule_cells))
         for s in seeds

@@ -17,14 +17,12 @@ from typing import Any, TypeVar
 from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
 from uavnav.records.eval_file import read_eval
+from uavnav.records.references_file import read_references
 from uavnav.report.read_files import (
     read_flights,
     read_json,
     read_learner_config,
-    read_mdp_planning,
     read_metrics,
-    read_references,
-    read_rule_references,
     read_run_yaml,
     read_unknown_map_rows,
     require_file,
@@ -122,7 +120,7 @@ def load_run(run_dir: str | Path) -> RunData:
         grid = GridMap.load(map_path, name=(manifest.get("map") or {}).get("name"))
     except MapError as exc:
         raise RunFolderError(f"{map_path}: {exc}") from exc
-    references = _whole(root / "references.json", read_references)
+    references = read_references(root / "references.json")
     train = root / "train"
     names = expected_learners(manifest, train)
     if not names:
@@ -170,10 +168,10 @@ def load_run(run_dir: str | Path) -> RunData:
         manifest=manifest,
         config=config,
         config_text=config_text,
-        references=references,
+        references=references.planners(),
         learners=learners,
-        rule=_whole(root / "references.json", read_rule_references),
-        mdp_planning=_whole(root / "references.json", read_mdp_planning),
+        rule=references.rules(),
+        mdp_planning=references.mdp_planning,
         unknown_map=read_unknown_map_rows(root / "navigate"),
         missing=missing,
     )

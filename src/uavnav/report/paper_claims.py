@@ -174,9 +174,9 @@ def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:
     alone = sum(v == 1.0 for v in prop["learned_only_success"]["values"])
     agree = prop["rule_agreement"]["iqm"]["value"]
     rule_text = (
-        f"the rule alone reaches the goal in {rule['steps']} steps"
-        if rule["success"]
-        else f"the rule alone never arrives ({rule['outcome']} after {rule['steps']} steps)"
+        f"the rule alone reaches the goal in {rule.steps} steps"
+        if rule.success
+        else f"the rule alone never arrives ({rule.outcome} after {rule.steps} steps)"
     )
     text = (
         f"{same} of {n} proposed seeds fly cell for cell the rule's path; {rule_text}; "
@@ -215,15 +215,15 @@ def planning_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[d
         f", in {format_estimate(e['greedy_steps']['iqm'], 1)} steps (IQM)" if ok else ""
     )
     reference = (
-        f"reaches it in {plan['steps']} steps"
-        if plan["success"]
-        else f"never arrives ({plan['outcome']} after {plan['steps']} steps)"
+        f"reaches it in {plan.steps} steps"
+        if plan.success
+        else f"never arrives ({plan.outcome} after {plan.steps} steps)"
     )
-    better = ok / n > float(plan["success"]) or (
-        bool(plan["success"]) and ok > 0 and steps is not None and steps < plan["steps"]
+    better = ok / n > float(plan.success) or (
+        bool(plan.success) and ok > 0 and steps is not None and steps < plan.steps
     )
     text = (
-        f"{mine}; value iteration on the MDP's own rewards (γ {plan['gamma']:g}, nothing "
+        f"{mine}; value iteration on the MDP's own rewards (γ {plan.gamma:g}, nothing "
         f"learned) {reference}; "
         + ("the learned planner does better." if better else f"{NOTHING_ADDED}.")
     )

@@ -1,8 +1,8 @@
 """Parse each file of a compare run folder (docs/run-folder.md) into its typed records.
 
-One reader per file: ``metrics.csv``, a learner's ``config.yaml``, ``flight/<variant>.json``
-and ``references.json`` (planners, the learning-free rule and value iteration on the MDP's
-rewards); ``eval.json`` is :mod:`uavnav.records.eval_file`'s. Each checks what it reads and
+One reader per file: ``metrics.csv``, a learner's ``config.yaml`` and ``flight/<variant>.json``;
+``eval.json`` is :mod:`uavnav.records.eval_file`'s and ``references.json``
+:mod:`uavnav.records.references_file`'s. Each checks what it reads and
 refuses a missing or malformed file with a :class:`~uavnav.errors.RunFolderError` naming the
 file and what was expected, so no figure is drawn from a broken record. Which files a folder
 must hold is :mod:`uavnav.report.load_run`'s.
@@ -22,7 +22,7 @@ from uavnav.errors import RunFolderError
 from uavnav.learn.config import TrainConfig
 from uavnav.records.json_file import cells_array as _cells
 from uavnav.records.json_file import read_json, require_file
-from uavnav.report.run_data import CURVES, Flight, Reference, SeedMetrics
+from uavnav.report.run_data import CURVES, Flight, SeedMetrics
 from uavnav.run_folder import METRIC_COLUMNS
 
 _FLIGHT_KEYS = (
@@ -36,9 +36,6 @@ _FLIGHT_KEYS = (
     "reference",
     "flown",
 )
-
-#: The learning-free references of ``references.json``, without and with the visit memory.
-RULE_REFERENCES = ("rule", "rule_memory")
 
 
 def read_run_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
@@ -170,53 +167,6 @@ def read_flights(path: Path) -> list[Flight]:
             )
         )
     return out
-
-
-def read_references(path: Path) -> dict[str, Reference]:
-    """Parse ``references.json`` (A* and any-angle)."""
-    data = read_json(path, "planner references")
-    out = {}
-    for name in ("astar", "anyangle"):
-        rec = data.get(name) if isinstance(data, dict) else None
-        if not isinstance(rec, dict) or any(k not in rec for k in ("steps", "length", "waypoints")):
-            raise RunFolderError(f"{path} must hold {name!r}: {{steps, length, waypoints}}")
-        out[name] = Reference(
-            steps=int(rec["steps"]),
-            length=float(rec["length"]),
-            waypoints=_cells(rec["waypoints"], f"{path} {name}.waypoints"),
-        )
-    return out
-
-
-def read_rule_references(path: Path) -> dict[str, dict[str, Any]]:
-    """``rule`` and ``rule_memory`` of ``references.json`` (absent in older runs: empty)."""
-    data = read_json(path, "planner references")
-    out: dict[str, dict[str, Any]] = {}
-    for name in RULE_REFERENCES:
-        rec = data.get(name) if isinstance(data, dict) else None
-        if rec is None:
-            continue
-        if not isinstance(rec, dict) or any(k not in rec for k in ("success", "steps")):
-            raise RunFolderError(f"{path}: {name!r} must hold {{success, steps, ...}}")
-        for key in ("waypoints", "cells"):
-            if rec["success"] and key in rec:
-                rec = {**rec, key: _cells(rec[key], f"{path} {name}.{key}").astype(np.int64)}
-        out[name] = rec
-    return out
-
-
-def read_mdp_planning(path: Path) -> dict[str, Any] | None:
-    """``mdp_planning`` of ``references.json``: value iteration on the MDP's own rewards, rolled
-    out (``success``, ``steps``, ``outcome``, ``gamma``; the path when it arrives). None in runs
-    written before it was recorded."""
-    data = read_json(path, "planner references")
-    rec = data.get("mdp_planning") if isinstance(data, dict) else None
-    if rec is None:
-        return None
-    keys = ("success", "steps", "outcome", "gamma")
-    if not isinstance(rec, dict) or any(k not in rec for k in keys):
-        raise RunFolderError(f"{path}: 'mdp_planning' must hold {{{', '.join(keys)}, ...}}")
-    return rec
 
 
 def read_learner_config(path: Path) -> TrainConfig:

@@ -4,7 +4,8 @@ These are plain frozen dataclasses, with no reading in them, so that figures, th
 animation and the summary depend only on what a run holds, not on how its files are parsed
 (:mod:`uavnav.records` and :mod:`uavnav.report.read_files` parse each file,
 :mod:`uavnav.report.load_run` the folder). A seed's greedy roll-out is ``eval.json``'s own
-record (:class:`~uavnav.records.eval_file.GreedyEval`).
+record (:class:`~uavnav.records.eval_file.GreedyEval`), a reference ``references.json``'s
+(:mod:`uavnav.records.references_file`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,11 @@ import numpy as np
 from uavnav.learn.config import TrainConfig
 from uavnav.maps import GridMap
 from uavnav.records.eval_file import GreedyEval, LearningVsRule
+from uavnav.records.references_file import (
+    MdpPlanningReference,
+    PlannerReference,
+    RolloutReference,
+)
 
 #: The numeric per-episode curves of ``metrics.csv``.
 CURVES: tuple[str, ...] = ("reward", "steps", "loss", "epsilon", "success_rate", "mean_q")
@@ -88,15 +94,6 @@ class LearnerRun:
 
 
 @dataclass(frozen=True)
-class Reference:
-    """A planner reference from ``references.json`` (grid cells / grid units)."""
-
-    steps: int
-    length: float
-    waypoints: np.ndarray
-
-
-@dataclass(frozen=True)
 class RunData:
     """A compare run, validated: the learners trained to the end, and those that are not."""
 
@@ -105,13 +102,14 @@ class RunData:
     manifest: dict[str, Any]
     config: dict[str, Any]
     config_text: str
-    references: dict[str, Reference]
+    references: dict[str, PlannerReference]
+    """``references.json``'s ``astar`` and ``anyangle``."""
     learners: dict[str, LearnerRun]
-    rule: dict[str, dict[str, Any]] = field(default_factory=dict)
+    rule: dict[str, RolloutReference] = field(default_factory=dict)
     """``references.json``'s ``rule`` and ``rule_memory``: the learning-free rule's greedy
     roll-out (``success``, ``steps``, ``outcome``; ``length`` and ``waypoints`` when it arrives)
     without and with the visit memory. Empty for runs written before they were recorded."""
-    mdp_planning: dict[str, Any] | None = None
+    mdp_planning: MdpPlanningReference | None = None
     """``references.json``'s ``mdp_planning``: value iteration on the MDP's own rewards, nothing
     learned, rolled out greedily (``success``, ``steps``, ``outcome``, ``gamma``, …). None for
     runs written before it was recorded."""

@@ -47,13 +47,13 @@ def summarize_run(run: RunData, config: ReportConfig | None = None) -> dict[str,
         "references": {
             **{k: {"steps": r.steps, "length": r.length} for k, r in run.references.items()},
             **{
-                k: {f: r.get(f) for f in ("success", "steps", "outcome", "length")}
+                k: {f: getattr(r, f) for f in ("success", "steps", "outcome", "length")}
                 for k, r in run.rule.items()
             },
             **(
                 {}
                 if planning is None
-                else {"mdp_planning": {f: planning.get(f) for f in PLANNING_FIELDS}}
+                else {"mdp_planning": {f: getattr(planning, f) for f in PLANNING_FIELDS}}
             ),
         },
         "learners": learners,

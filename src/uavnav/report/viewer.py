@@ -86,9 +86,9 @@ def build_viewer(run: RunData, max_faces: int = VIEWER_FACES) -> go.Figure:
         (name, grid.to_metric(ref.waypoints), f"({ref.length:.2f} cells)", "dash", 4)
         for name, ref in run.references.items()
     ] + [
-        (name, grid.to_metric(r["cells"]), f"no learning ({r['steps']} steps)", "dashdot", 3)
+        (name, grid.to_metric(r.cells), f"no learning ({r.steps} steps)", "dashdot", 3)
         for name, r in run.rule.items()
-        if r.get("success") and "cells" in r
+        if r.success and r.cells is not None
     ]
     for name, p, note, dash, width in drawn:
         style = REFERENCES[name]
