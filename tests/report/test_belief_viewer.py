@@ -16,6 +16,7 @@ import pytest
 
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.belief_growth import FREE, OCCUPIED, GrowthRecorder, belief_file, read_belief
+from uavnav.records.navigate_file import read_navigate, write_navigate
 from uavnav.report import belief_viewer as bv
 
 _ITEM = {"u1": 1, "u2": 2, "u4": 4}
@@ -135,14 +136,15 @@ def compare_rows(tmp_path_factory: pytest.TempPathFactory) -> Path:
     world = World(grid, NavigateConfig(seeds=(3, 4)))
     for name in ("oracle", "dstar-lite", "rule"):
         nav = reference_navigator(name, grid)
-        data = row(world, name, [(3, nav), (4, nav)], False, 7, folder)
-        (folder / f"{name}.json").write_text(json.dumps(data))
+        write_navigate(
+            folder / f"{name}.json", row(world, name, [(3, nav), (4, nav)], False, 7, folder)
+        )
     belief_file(folder, 3, "rule").unlink()  # as a run from before
     return folder
 
 
 def test_a_compare_run_plays_each_rows_first_seed(compare_rows: Path, tmp_path: Path) -> None:
-    rows = {p.stem: json.loads(p.read_text()) for p in sorted(compare_rows.glob("*.json"))}
+    rows = {p.stem: read_navigate(p) for p in sorted(compare_rows.glob("*.json"))}
     assert sorted(p.name for p in compare_rows.glob("*.npz")) == [
         "dstar-lite_belief_seed3.npz",
         "oracle_belief_seed3.npz",

@@ -12,6 +12,7 @@ from uavnav.config import load_config
 from uavnav.errors import ConfigError
 from uavnav.plan.config import PlannerName
 from uavnav.plan.navigators import REFERENCE_NAMES
+from uavnav.records.navigate_file import NavigateFile, write_navigate
 from uavnav.run_folder import check_run_folder, open_run_folder
 
 
@@ -118,15 +119,13 @@ def fly(
         extra={
             "map": grid.describe(),
             "path": path,
-            **({"navigate": record["navigate"]} if navigated else {}),
+            **({"navigate": record.navigate} if navigated else {}),
         },
         grid=grid,
         resumable=False,
     )
     if navigated:
-        from uavnav.io import write_json
-
-        write_json(out / "navigate.json", record)
+        write_navigate(out / "navigate.json", record)
     written = write_flight_folder(grid, flights, out, settings, runs)
     extra = ", monte_carlo.json and .png" if runs else ""
     typer.echo(f"wrote {written} ({len(flights)} flight(s)), figures{extra} and exports/")
@@ -138,8 +137,8 @@ NAVIGATE_SECTIONS = ("sensor.", "belief.", "mdp.")
 
 def _navigated_paths(
     grid: Any, policy: str, overrides: list[str], seeds: int | None
-) -> tuple[dict[str, Any], list[tuple[str, int, list[list[int]], Any]]]:
-    """navigate.json's data of one episode per seed of ``policy`` through the sensor, and the
+) -> tuple[NavigateFile, list[tuple[str, int, list[list[int]], Any]]]:
+    """navigate.json's record of one episode per seed of ``policy`` through the sensor, and the
     (label, seed, true cells, :func:`~uavnav.jobs.navigate.flown_corridor`) of those that reached
     the goal (the others are reported here)."""
     from uavnav.cli.navigate import policy_navigator, policy_settings
@@ -149,7 +148,7 @@ def _navigated_paths(
     saved, cfg = policy_settings(policy, None, overrides, seeds)
     navigator = policy_navigator(policy, saved, cfg, grid)
     ran = run_episodes(grid, navigator, cfg)
-    episodes = [e.to_json() for e in ran]
+    episodes = [e.record() for e in ran]
     jobs: list[tuple[str, int, list[list[int]], Any]] = []
     for e in ran:
         if e.success:
@@ -158,15 +157,15 @@ def _navigated_paths(
             typer.echo(
                 f"{navigator.name} seed {e.seed}: {e.outcome} after {e.steps} steps, not flown"
             )
-    record = {
-        "map": grid.describe(),
-        "policy": navigator.name,
-        "navigate": to_dict(cfg),
-        "summary": episode_summary(episodes),
-        "episodes": episodes,
-    }
+    record = NavigateFile(
+        map=grid.describe(),
+        policy=navigator.name,
+        navigate=to_dict(cfg),
+        summary=episode_summary([e.to_json() for e in episodes]),
+        episodes=tuple(episodes),
+    )
     if not jobs:
-        outcomes = ", ".join(e["outcome"] for e in episodes)
+        outcomes = ", ".join(e.outcome for e in episodes)
         raise ConfigError(
             f"--path {policy}: no episode reached the goal ({outcomes}), so there is no path to fly"
         )

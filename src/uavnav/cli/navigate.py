@@ -86,7 +86,7 @@ def navigate(
     data = run_navigate(
         grid, navigator, settings, Path(out), scans=scans, progress=report, fly=fly, trials=trials
     )
-    s = data["summary"]
+    s = data.summary
     ratio = "–" if s["steps_over_oracle"] is None else f"{s['steps_over_oracle']:.3f}"
     typer.echo(
         f"{navigator.name} on {grid.name}: success {100 * s['success_rate']:.0f} % of "
@@ -94,7 +94,8 @@ def navigate(
         f"{Path(out) / 'navigate.json'}"
     )
     if fly:
-        f = data["flight"]["summary"]
+        assert data.flight is not None  # flown: navigate.json records the flights
+        f = data.flight["summary"]
         clearance = "–" if f["min_clearance_m"] is None else f"{f['min_clearance_m']:.3f} m"
         typer.echo(
             f"flown: {f['flights']} flight(s), {f['reached_goal']} at the goal, "

@@ -15,14 +15,14 @@ plays (``viewer_unknown.html``).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from uavnav.io import write_json
 from uavnav.jobs.navigate import NavigateConfig, World, episode_summary, sensor_record
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.belief_growth import belief_file, write_belief
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import REFERENCE_NAMES, Navigator, reference_navigator
+from uavnav.records.navigate_file import NavigateFile, write_navigate
 
 if TYPE_CHECKING:
     from uavnav.jobs.compare import CompareConfig
@@ -45,8 +45,8 @@ def row(
     learned: bool,
     oracle_steps: int,
     beliefs: Path | None = None,
-) -> dict[str, Any]:
-    """``navigate.json``'s data of one row: each (seed, navigator) flown once, with that seed's
+) -> NavigateFile:
+    """``navigate.json``'s record of one row: each (seed, navigator) flown once, with that seed's
     noise (a learner has one network per seed; a reference the same navigator for every seed);
     ``oracle_steps``: A*'s on the true map. With ``beliefs`` (a folder), the first seed's
     belief and its growth go to ``beliefs/{name}_belief_seed{K}.npz`` (the belief viewer's)."""
@@ -56,17 +56,17 @@ def row(
         write_belief(
             belief_file(beliefs, seed, name), belief.log_odds, belief.known, episode.growth
         )
-    episodes = [episode.to_json() for episode, _ in runs]
-    return {
-        "map": world.grid.describe(),
-        "policy": name,
-        "learned": learned,
-        "sensor": sensor_record(world.cfg, world.grid),
-        "belief": world.cfg.belief.to_json(),
-        "max_steps": world.cfg.mdp.max_steps,
-        "summary": episode_summary(episodes),
-        "episodes": episodes,
-    }
+    episodes = [episode.record() for episode, _ in runs]
+    return NavigateFile(
+        map=world.grid.describe(),
+        policy=name,
+        learned=learned,
+        sensor=sensor_record(world.cfg, world.grid),
+        belief=world.cfg.belief.to_json(),
+        max_steps=world.cfg.mdp.max_steps,
+        summary=episode_summary([e.to_json() for e in episodes]),
+        episodes=tuple(episodes),
+    )
 
 
 def learner_navigators(folder: Path, label: str) -> list[tuple[int, Navigator]]:
@@ -102,12 +102,12 @@ def navigate_rows(grid: GridMap, config: CompareConfig, out: Path) -> list[str]:
         if not target.is_file():
             navigators = learner_navigators(out / "train" / variant, variant)
             data = row(world, variant, navigators, True, oracle_steps, out / FOLDER)
-            write_json(target, data)
+            write_navigate(target, data)
     for name in REFERENCE_NAMES:
         names.append(name)
         target = out / FOLDER / f"{name}.json"
         if not target.is_file():
             navigator = reference_navigator(name, grid)
             shared = [(seed, navigator) for seed in config.seeds]
-            write_json(target, row(world, name, shared, False, oracle_steps, out / FOLDER))
+            write_navigate(target, row(world, name, shared, False, oracle_steps, out / FOLDER))
     return names

@@ -23,7 +23,7 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +46,12 @@ from uavnav.mdp.belief_growth import BeliefGrowth, GrowthRecorder, belief_file, 
 from uavnav.mdp.sensor import HEADINGS, Sensor, SensorConfig
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import Decision, Navigator, View
+from uavnav.records.navigate_file import (
+    DecisionTimes,
+    NavigateEpisode,
+    NavigateFile,
+    write_navigate,
+)
 from uavnav.report.belief_viewer import played_episode, write_belief_viewer
 
 #: Most bytes one episode's belief and scan may take before a run is refused (the belief is
@@ -132,26 +138,25 @@ class Episode:
     """How the belief grew, step by step (None on a known map); not in ``navigate.json``: it
     goes to ``belief_seed{K}.npz``."""
 
+    def record(self) -> NavigateEpisode:
+        """The episode as ``navigate.json`` records it."""
+        return NavigateEpisode(
+            seed=self.seed,
+            success=self.success,
+            outcome=self.outcome,
+            steps=self.steps,
+            oracle_steps=self.oracle_steps,
+            steps_over_oracle=self.steps / self.oracle_steps if self.success else None,
+            collisions=self.collisions,
+            replans=self.replans,
+            expansions=self.expansions,
+            # a learned planner plans in its first decision (uavnav.learn.known_map)
+            decision_ms=DecisionTimes.of(self.decision_ms),
+            path=self.path,
+        )
+
     def to_json(self) -> dict[str, Any]:
-        ms = self.decision_ms
-        return {
-            "seed": self.seed,
-            "success": self.success,
-            "outcome": self.outcome,
-            "steps": self.steps,
-            "oracle_steps": self.oracle_steps,
-            "steps_over_oracle": self.steps / self.oracle_steps if self.success else None,
-            "collisions": self.collisions,
-            "replans": self.replans,
-            "expansions": self.expansions,
-            "decision_ms": {
-                "mean": float(np.mean(ms)) if ms else None,
-                "max": float(np.max(ms)) if ms else None,
-                # a learned planner plans in its first decision (uavnav.learn.known_map)
-                "first": float(ms[0]) if ms else None,
-            },
-            "path": self.path,
-        }
+        return self.record().to_json()
 
 
 class World:
@@ -321,8 +326,8 @@ def navigate(
     progress: Any = None,
     fly: bool = False,
     trials: int = 0,
-) -> dict[str, Any]:
-    """Run one episode per seed and write the folder's files; returns ``navigate.json``'s data.
+) -> NavigateFile:
+    """Run one episode per seed and write the folder's files; returns ``navigate.json``'s record.
     ``fly``: fly each episode as its map is discovered; ``trials`` > 0: also that many draws of
     the flight's disturbance."""
     oracle_steps = astar(grid).steps
@@ -335,35 +340,38 @@ def navigate(
         planner = RecedingHorizon(grid, navigator, cfg.flight, cfg.horizon) if fly else None
         watch = None if planner is None else planner.watch
         episode, belief = world.run(navigator, seed, oracle_steps, folder, watch)
-        record = episode.to_json()
+        record = episode.record()
         if planner is not None:
             planner.finish((episode.path[-1][0], episode.path[-1][1], episode.path[-1][2]))
-            record["flight"] = _fly_episode(grid, record, planner, cfg, out, trials, trial_records)
+            note = _fly_episode(grid, record.to_json(), planner, cfg, out, trials, trial_records)
+            record = replace(record, flight=note)
         episodes.append(record)
         if belief is not None:
             write_belief(belief_file(out, seed), belief.log_odds, belief.known, episode.growth)
             played.append(played_episode(f"{navigator.name}, seed {seed}", record, episode.growth))
         if progress is not None:
             progress(episode)
-    data = {
-        "map": grid.describe(),
-        "policy": navigator.name,
-        "sensor": sensor_record(cfg, grid),
-        "belief": cfg.belief.to_json(),
-        "max_steps": cfg.mdp.max_steps,
-        "summary": episode_summary(episodes),
-        "episodes": episodes,
-    }
+    flight = None
     if fly:
-        data["flight"] = {
+        flight = {
             "config": to_dict(cfg.flight),
             "horizon": to_dict(cfg.horizon),
-            "summary": flight_summary(episodes, trial_records),
+            "summary": flight_summary([e.to_json() for e in episodes], trial_records),
         }
+    data = NavigateFile(
+        map=grid.describe(),
+        policy=navigator.name,
+        sensor=sensor_record(cfg, grid),
+        belief=cfg.belief.to_json(),
+        max_steps=cfg.mdp.max_steps,
+        summary=episode_summary([e.to_json() for e in episodes]),
+        episodes=tuple(episodes),
+        flight=flight,
+    )
     if played:
         title = f"uavnav navigate: {navigator.name} on '{grid.name}', the belief step by step"
         write_belief_viewer(grid, played, out / "viewer.html", title)
-    write_json(out / "navigate.json", data)
+    write_navigate(out / "navigate.json", data)
     return data
 
 

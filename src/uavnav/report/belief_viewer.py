@@ -32,6 +32,7 @@ from uavnav.io import write_text
 from uavnav.maps import GridMap
 from uavnav.mdp.belief import BeliefConfig
 from uavnav.mdp.belief_growth import FREE, OCCUPIED, BeliefGrowth, belief_file, read_belief
+from uavnav.records.navigate_file import NavigateEpisode, NavigateFile
 from uavnav.report.level_of_detail import obstacle_surface
 from uavnav.report.run_data import RunData
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR
@@ -408,35 +409,38 @@ def write_belief_viewer(
 
 
 def played_episode(
-    label: str, record: dict, growth: BeliefGrowth | None, final: np.ndarray | None = None
+    label: str,
+    record: NavigateEpisode,
+    growth: BeliefGrowth | None,
+    final: np.ndarray | None = None,
 ) -> PlayedEpisode:
     """An episode of ``navigate.json`` (its ``path`` and ``outcome``) with its belief's growth."""
-    return PlayedEpisode(label, np.asarray(record["path"]), record["outcome"], growth, final)
+    return PlayedEpisode(label, np.asarray(record.path), record.outcome, growth, final)
 
 
 #: The references a compare run's viewer plays after its learners, in this order.
 PLAY_ORDER = ("dstar-lite", "oracle", "replan-astar", "mdp-planning", "rule")
 
 
-def row_episodes(folder: Path, rows: dict[str, dict[str, Any]]) -> list[PlayedEpisode]:
+def row_episodes(folder: Path, rows: dict[str, NavigateFile]) -> list[PlayedEpisode]:
     """The first seed's episode of each row of a compare run's ``navigate/`` (the learners,
     then :data:`PLAY_ORDER`), with its belief's growth where the file holds it."""
     rank = {name: i for i, name in enumerate(PLAY_ORDER)}
-    order = sorted(rows, key=lambda n: (not rows[n].get("learned"), rank.get(n, len(rank)), n))
+    order = sorted(rows, key=lambda n: (not rows[n].learned, rank.get(n, len(rank)), n))
     played = []
     for name in order:
         data = rows[name]
-        first = data["episodes"][0] if data["episodes"] else None
-        if first is None or "path" not in first:
+        first = data.episodes[0] if data.episodes else None
+        if first is None or first.path is None:
             continue
-        file = belief_file(folder, first["seed"], name)
+        file = belief_file(folder, first.seed, name)
         growth = final = None
         if file.is_file():
             record = read_belief(file)
             growth = record.growth
             if growth is None:
-                final = record.final_states(BeliefConfig(**data.get("belief", {})))
-        label = f"{name}, seed {first['seed']}" + (" (learned)" if data.get("learned") else "")
+                final = record.final_states(BeliefConfig(**(data.belief or {})))
+        label = f"{name}, seed {first.seed}" + (" (learned)" if data.learned else "")
         played.append(played_episode(label, first, growth, final))
     return played
 

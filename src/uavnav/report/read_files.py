@@ -1,11 +1,11 @@
 """Parse each file of a compare run folder (docs/run-folder.md) into its typed records.
 
-One reader per file: ``metrics.csv``, a learner's ``config.yaml`` and ``flight/<variant>.json``;
-``eval.json`` is :mod:`uavnav.records.eval_file`'s and ``references.json``
-:mod:`uavnav.records.references_file`'s. Each checks what it reads and
-refuses a missing or malformed file with a :class:`~uavnav.errors.RunFolderError` naming the
-file and what was expected, so no figure is drawn from a broken record. Which files a folder
-must hold is :mod:`uavnav.report.load_run`'s.
+One reader per file: ``metrics.csv``, a learner's ``config.yaml`` and ``flight/<variant>.json``
+(``eval.json``, ``references.json`` and ``navigate/NAME.json`` are read by their modules of
+:mod:`uavnav.records`: ``eval_file``, ``references_file``, ``navigate_file``). Each checks what
+it reads and refuses a missing or malformed file with a :class:`~uavnav.errors.RunFolderError`
+naming the file and what was expected, so no figure is drawn from a broken record. Which files a
+folder must hold is :mod:`uavnav.report.load_run`'s.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from uavnav.errors import RunFolderError
 from uavnav.learn.config import TrainConfig
 from uavnav.records.json_file import cells_array as _cells
 from uavnav.records.json_file import read_json, require_file
+from uavnav.records.navigate_file import NavigateFile, read_navigate
 from uavnav.report.run_data import CURVES, Flight, SeedMetrics
 from uavnav.run_folder import METRIC_COLUMNS
 
@@ -178,30 +179,8 @@ def read_learner_config(path: Path) -> TrainConfig:
     return read_run_config(path, TrainConfig)
 
 
-def read_unknown_map_rows(folder: Path) -> dict[str, dict[str, Any]]:
+def read_unknown_map_rows(folder: Path) -> dict[str, NavigateFile]:
     """``navigate/NAME.json`` of a compare run with a sensor, by name (empty: no folder)."""
     if not folder.is_dir():
         return {}
-    rows = {}
-    for path in sorted(folder.glob("*.json")):
-        data = read_json(path, "episodes through the sensor")
-        if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
-            raise RunFolderError(f"{path} must hold a JSON object with a list under 'episodes'")
-        for i, e in enumerate(data["episodes"]):
-            lacking = [k for k in _NAVIGATE_KEYS if k not in e]
-            if lacking:
-                raise RunFolderError(f"{path} episodes[{i}] lacks key(s) {lacking}")
-        rows[path.stem] = data
-    return rows
-
-
-_NAVIGATE_KEYS = (
-    "seed",
-    "success",
-    "outcome",
-    "steps",
-    "steps_over_oracle",
-    "collisions",
-    "replans",
-    "decision_ms",
-)
+    return {path.stem: read_navigate(path) for path in sorted(folder.glob("*.json"))}

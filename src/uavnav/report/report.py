@@ -314,7 +314,7 @@ def unknown_map_section(run: RunData, summary: dict[str, Any], conf: str) -> lis
     if not rows:
         return []
     first = next(iter(run.unknown_map.values()))
-    sensor = first["sensor"]
+    sensor = first.sensor or {}
     return [
         "## On the map never seen: through the sensor",
         "",

@@ -19,6 +19,7 @@ import numpy as np
 from uavnav.learn.config import TrainConfig
 from uavnav.maps import GridMap
 from uavnav.records.eval_file import GreedyEval, LearningVsRule
+from uavnav.records.navigate_file import NavigateFile
 from uavnav.records.references_file import (
     MdpPlanningReference,
     PlannerReference,
@@ -113,7 +114,7 @@ class RunData:
     """``references.json``'s ``mdp_planning``: value iteration on the MDP's own rewards, nothing
     learned, rolled out greedily (``success``, ``steps``, ``outcome``, ``gamma``, …). None for
     runs written before it was recorded."""
-    unknown_map: dict[str, dict[str, Any]] = field(default_factory=dict)
+    unknown_map: dict[str, NavigateFile] = field(default_factory=dict)
     """``navigate/NAME.json`` of a run with a sensor (:mod:`uavnav.jobs.compare_unknown`): every
     learner and reference flown through it, in navigate.json's format. Empty without one."""
     missing: dict[str, str] = field(default_factory=dict)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from uavnav.plan.navigators import REFERENCE_NAMES
+from uavnav.records.navigate_file import NavigateFile
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
 
@@ -40,27 +41,27 @@ def _estimate(values: list[float], config: ReportConfig) -> dict[str, Any]:
     }
 
 
-def summarize_row(data: dict[str, Any], config: ReportConfig) -> dict[str, Any]:
-    """One row's numbers (JSON-ready) from its navigate.json data."""
-    eps = data["episodes"]
-    ratio = [e["steps_over_oracle"] if e["success"] else float("nan") for e in eps]
-    means = [e["decision_ms"]["mean"] for e in eps if e["decision_ms"]["mean"] is not None]
-    peaks = [e["decision_ms"]["max"] for e in eps if e["decision_ms"]["max"] is not None]
+def summarize_row(data: NavigateFile, config: ReportConfig) -> dict[str, Any]:
+    """One row's numbers (JSON-ready) from its navigate.json record."""
+    eps = data.episodes
+    ratio = [e.steps_over_oracle if e.success else float("nan") for e in eps]
+    means = [e.decision_ms.mean for e in eps if e.decision_ms.mean is not None]
+    peaks = [e.decision_ms.max for e in eps if e.decision_ms.max is not None]
     return {
-        "learned": bool(data.get("learned", False)),
-        "seeds": [e["seed"] for e in eps],
-        "outcomes": [e["outcome"] for e in eps],
-        "success": _estimate([float(e["success"]) for e in eps], config),
+        "learned": bool(data.learned or False),
+        "seeds": [e.seed for e in eps],
+        "outcomes": [e.outcome for e in eps],
+        "success": _estimate([float(e.success) for e in eps], config),
         "steps_over_oracle": _estimate(ratio, config),
-        "collisions": _estimate([float(e["collisions"]) for e in eps], config),
-        "replans": _estimate([float(e["replans"]) for e in eps], config),
+        "collisions": _estimate([float(e.collisions) for e in eps], config),
+        "replans": _estimate([float(e.replans) for e in eps], config),
         "decision_ms_mean": float(np.mean(means)) if means else None,
         "decision_ms_max": max(peaks, default=None),
     }
 
 
 def summarize_rows(
-    rows: dict[str, dict[str, Any]], learners: list[str], config: ReportConfig
+    rows: dict[str, NavigateFile], learners: list[str], config: ReportConfig
 ) -> dict[str, Any]:
     """Every row, the learners in ``learners``' order first, then the references."""
     rest = sorted((n for n in rows if n not in learners), key=_reference_rank)
