@@ -132,3 +132,23 @@ def test_bad_flight_settings_are_refused_before_any_work(
     code, stdout, err = run_main(["navigate", "detour", "--out", str(out), *args], capsys)
     assert says in assert_usage_error(code, stdout, err)
     assert not out.exists()
+
+
+def test_force_starts_a_flown_folder_over(tmp_path: Path) -> None:
+    """--force empties what navigate --fly --trials wrote (its flights and Monte Carlo files,
+    and a temporary file a killed write of one left), and keeps refusing a user's file."""
+    from uavnav.errors import RunFolderError
+    from uavnav.run_folder import clear_run_folder
+
+    out = tmp_path / "flown"
+    out.mkdir()
+    (out / "manifest.json").write_text(json.dumps({"kind": "navigate"}))
+    for name in ("navigate.json", "flight_seed0.json", "monte_carlo_seed0.json", "viewer.html"):
+        (out / name).write_text("{}")
+    (out / ".flight_seed1.k3j9x2ab.json").write_text("half")
+    clear_run_folder(out, "navigate")
+    assert list(out.iterdir()) == []
+    (out / "manifest.json").write_text(json.dumps({"kind": "navigate"}))
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(RunFolderError, match="notes.txt"):
+        clear_run_folder(out, "navigate")

@@ -120,6 +120,8 @@ RUN_ENTRIES: dict[str, frozenset[str]] = {
             "belief_seed*.npz",
             "scans",
             "viewer.html",
+            "flight_seed*.json",  # --fly
+            "monte_carlo_seed*.json",  # --fly --trials N
         }
     ),
     "flight": frozenset(
@@ -247,7 +249,7 @@ def _check_clearable(out: Path, kind: str) -> None:
 def _is_temporary(name: str, ours: frozenset[str]) -> bool:
     """A temporary file an interrupted atomic write of one of ``ours`` left behind
     (``.metrics.k3j9x2ab.csv``, see :func:`uavnav.io.atomic_path`); a user's dotfile is not."""
-    return any(name.startswith(f".{Path(entry).stem}.") for entry in ours)
+    return any(fnmatch.fnmatchcase(name, f".{Path(entry).stem}.*") for entry in ours)
 
 
 def check_writable(path: str | Path, *, folder: bool = False) -> None:
