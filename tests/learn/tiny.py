@@ -2,8 +2,22 @@
 
 from __future__ import annotations
 
-import numpy as np
+from typing import NamedTuple
 
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from uavnav.learn.bank import MapBank, map_bank
+from uavnav.learn.config import TrainConfig
+from uavnav.learn.dqn import make_optimizer
+from uavnav.learn.initial_state import initial_state
+from uavnav.learn.memory import network_input_size
+from uavnav.learn.networks import QParams
+from uavnav.learn.q_function import QFunction, q_function
+from uavnav.learn.sensing import LearnerWorld, learner_world
+from uavnav.learn.state import TrainState
 from uavnav.maps.grid import GridMap
 
 MAX_STEPS = 30
@@ -49,3 +63,32 @@ def assert_unshaped_returns(
     truncated = before_last - 1.0
     ok = (reward == expected) | (~success & (steps == max_steps) & (reward == truncated))
     assert np.all(ok), f"episodes {np.flatnonzero(~ok) + 1}: returns {reward[~ok]}"
+
+
+class OneSeed(NamedTuple):
+    """One seed's state before its first step, and the static parts the loop's steps take."""
+
+    state: TrainState
+    bank: MapBank
+    net: QFunction
+    world: LearnerWorld
+    optimizer: optax.GradientTransformation
+
+
+def one_seed(config: TrainConfig, grid: GridMap, seed: int = 0) -> OneSeed:
+    """What :func:`uavnav.learn.train.make_train` builds for ``config`` on ``grid``, unbatched."""
+    bank = map_bank(grid)
+    net = q_function(config, bank)
+    world = learner_world(config, bank, net)
+    optimizer = make_optimizer(config.learner)
+    obs_size = network_input_size(config, grid.shape)
+    init = jax.jit(lambda k: initial_state(k, config, bank, obs_size, optimizer, net.plan_values))
+    state = init(jax.random.PRNGKey(seed))  # compiled: one program, not hundreds of small ones
+    return OneSeed(state, bank, net, world, optimizer)
+
+
+def constant_q(params: QParams, q: list[float]) -> QParams:
+    """An MLP of ``params``' shapes whose Q-values are ``q`` (6,) in every state: zero weights,
+    the last layer's bias ``q``."""
+    zeros = jax.tree.map(jnp.zeros_like, params)
+    return (*zeros[:-1], zeros[-1]._replace(b=jnp.asarray(q, jnp.float32)))

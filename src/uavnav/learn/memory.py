@@ -58,7 +58,8 @@ _ACTIONS = 6
 #: Columns of the per-episode metrics arrays (EpisodeMetrics).
 _METRICS = 6
 #: Copies of the parameters held by one update besides the state: gradients, Adam's updates,
-#: the new parameters and moments before the ``do_update`` mask, and the masked results.
+#: the new parameters and moments before the ``due`` mask (:mod:`uavnav.learn.update`), and the
+#: masked results.
 _UPDATE_COPIES = 6
 #: Bytes per cell per map of one planning pass (:func:`uavnav.learn.planner.value_maps`): XLA's
 #: temporaries (measured with ``memory_analysis`` on CPU: 38–43 bytes on 32 k and 256 k cells)

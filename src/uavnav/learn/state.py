@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 import optax
 
 from uavnav.learn import replay as rb
@@ -46,25 +47,42 @@ def policy_params(state: TrainState) -> QParams:
     return state.params if state.average_params is None else state.average_params
 
 
+def tree_where(cond: jax.Array, new: object, old: object) -> object:
+    """``new`` where ``cond``, else ``old``, leaf by leaf: how a step's writes are masked for a
+    seed that is frozen or does not update."""
+    return jax.tree.map(lambda a, b: jnp.where(cond, a, b), new, old)
+
+
 class Acted(NamedTuple):
-    """What a seed's acting phase hands to learning and bookkeeping."""
+    """What a seed's acting phase (:func:`uavnav.learn.act.act`) hands to the others."""
 
     key: jax.Array
     u: jax.Array
-    """Uniforms of this step: exploration, random action, next map, replay draws."""
+    """Uniforms of this step, named in :mod:`uavnav.learn.act` (exploration, random action,
+    next map, exploring start), then the replay draws."""
     q: jax.Array
     eps: jax.Array
+    obs: jax.Array
+    """What the network read before the step."""
+    position: jax.Array
+    """The cell the learner believed it was in before the step."""
+    action: jax.Array
     res: core.StepResult
+
+
+class Stored(NamedTuple):
+    """What a seed's storing phase (:func:`uavnav.learn.store.store`) changes."""
+
     item: rb.Transition
+    """This step's transition, its reward the one the learner learns from."""
     replay: rb.ReplayState | None
     """The buffer with this step's transition inserted."""
     visits: jax.Array | None
     """The visit counts with this step's next cell counted (count bonus only)."""
-    do_update: jax.Array
 
 
 class Learned(NamedTuple):
-    """What a seed's learning phase changes."""
+    """What a seed's learning phase (:mod:`uavnav.learn.update`) changes."""
 
     params: QParams
     target_params: QParams
@@ -72,4 +90,6 @@ class Learned(NamedTuple):
     replay: rb.ReplayState | None
     updates: jax.Array
     td_loss: jax.Array
+    updated: jax.Array
+    """Whether this step updated the network."""
     value_maps: jax.Array | None = None
