@@ -37,16 +37,24 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
     Verdicts: ``agrees``, ``disagrees``, or ``inconclusive`` where the run cannot test the claim
     (too few episodes, no proposed learner, no baseline, other map).
     """
-    claims = []
-    baselines = [n for n in PAPER_LEARNERS if n in learners and n != "proposed"]
     prop = learners.get("proposed")
     if prop is None:
         if "proposed" in run.missing:
             text = f"The `proposed` learner is missing ({run.missing['proposed']})."
             return [_claim("all", "inconclusive", text)]
         return [_claim("all", "inconclusive", "The run has no `proposed` learner.")]
+    lengths = _paper_lengths(learners)
+    return [
+        _full_success_claim(prop),
+        _baselines_claim(run, learners),
+        _shortest_path_claim(run, lengths),
+        _path_length_claim(run, lengths),
+        learned_claim(run, prop),
+    ]
 
-    # 1. proposed reaches 100 % success after 1500 episodes.
+
+def _full_success_claim(prop: dict[str, Any]) -> dict[str, str]:
+    """Claim 1: proposed reaches 100 % success after 1500 episodes."""
     full = prop["episodes_to_full_success"]
     n_ep = min(prop["episodes"])
     c1 = f"proposed reaches 100 % success within {PAPER_PROPOSED_EPISODES} episodes"
@@ -71,94 +79,98 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
                 else f", a shorter run than the paper's {PAPER_PROPOSED_EPISODES} episodes."
             )
         )
-    claims.append(_claim(c1, verdict, text))
+    return _claim(c1, verdict, text)
 
-    # 2. the baselines stay below 100 % after 2000 episodes.
+
+def _baselines_claim(run: RunData, learners: dict[str, dict[str, Any]]) -> dict[str, str]:
+    """Claim 2: the baselines stay below 100 % after 2000 episodes."""
     c2 = f"DQN, DQN-ER and DQN-RS stay below 100 % success after {PAPER_OTHERS_EPISODES} episodes"
+    baselines = [n for n in PAPER_LEARNERS if n in learners and n != "proposed"]
     if not baselines:
-        claims.append(_claim(c2, "inconclusive", "The run has none of dqn, dqn-er, dqn-rs."))
-    else:
-        parts, verdicts = [], []
-        for name in baselines:
-            rate = learners[name]["final_success_rate"]["iqm"]["value"]
-            eps = min(learners[name]["episodes"])
-            parts.append(
-                f"{name} ends at {100 * rate:.0f} % (IQM over the last "
-                f"{min(learners[name]['window'])} episodes, after {eps} episodes)"
-            )
-            if rate >= 1.0:
-                verdicts.append("disagrees")
-            elif eps >= PAPER_OTHERS_EPISODES:
-                verdicts.append("agrees")
-            else:
-                verdicts.append("inconclusive")
-        verdict = (
-            "disagrees"
-            if "disagrees" in verdicts
-            else ("agrees" if all(v == "agrees" for v in verdicts) else "inconclusive")
+        return _claim(c2, "inconclusive", "The run has none of dqn, dqn-er, dqn-rs.")
+    parts, verdicts = [], []
+    for name in baselines:
+        rate = learners[name]["final_success_rate"]["iqm"]["value"]
+        eps = min(learners[name]["episodes"])
+        parts.append(
+            f"{name} ends at {100 * rate:.0f} % (IQM over the last "
+            f"{min(learners[name]['window'])} episodes, after {eps} episodes)"
         )
-        text = "; ".join(parts) + "."
-        if verdict == "inconclusive":
-            text += f" The run is shorter than the paper's {PAPER_OTHERS_EPISODES} episodes."
-        absent = [n for n in PAPER_LEARNERS if n in run.missing and n != "proposed"]
-        if absent:
-            text += f" Missing (not in this check): {', '.join(absent)}."
-            verdict = "inconclusive" if verdict == "agrees" else verdict
-        claims.append(_claim(c2, verdict, text))
+        if rate >= 1.0:
+            verdicts.append("disagrees")
+        elif eps >= PAPER_OTHERS_EPISODES:
+            verdicts.append("agrees")
+        else:
+            verdicts.append("inconclusive")
+    verdict = (
+        "disagrees"
+        if "disagrees" in verdicts
+        else ("agrees" if all(v == "agrees" for v in verdicts) else "inconclusive")
+    )
+    text = "; ".join(parts) + "."
+    if verdict == "inconclusive":
+        text += f" The run is shorter than the paper's {PAPER_OTHERS_EPISODES} episodes."
+    absent = [n for n in PAPER_LEARNERS if n in run.missing and n != "proposed"]
+    if absent:
+        text += f" Missing (not in this check): {', '.join(absent)}."
+        verdict = "inconclusive" if verdict == "agrees" else verdict
+    return _claim(c2, verdict, text)
 
-    # 3. proposed flies the shortest path, about 10.72 grid units.
-    c3 = "proposed gives the shortest path among the paper's learners"
-    lengths = {  # the paper's four only: proposed-plus and the ablations are not its claim
+
+def _paper_lengths(learners: dict[str, dict[str, Any]]) -> dict[str, float]:
+    """Each of the paper's learners' planned path length (IQM, grid units), where one has one:
+    proposed-plus and the ablations are not its claim."""
+    return {
         n: e["planned_length_cells"]["iqm"]["value"]
         for n, e in learners.items()
         if n in PAPER_LEARNERS and e["planned_length_cells"]["iqm"]["value"] is not None
     }
+
+
+def _shortest_path_claim(run: RunData, lengths: dict[str, float]) -> dict[str, str]:
+    """Claim 3: proposed flies the shortest path of the paper's learners."""
+    c3 = "proposed gives the shortest path among the paper's learners"
     if "proposed" not in lengths or len(lengths) < 2:
-        claims.append(
-            _claim(c3, "inconclusive", "Too few learners reached the goal to compare lengths.")
-        )
-    else:
-        others = {n: v for n, v in lengths.items() if n != "proposed"}
-        best_other = min(others, key=others.get)  # type: ignore[arg-type]
-        mine, theirs = lengths["proposed"], others[best_other]
-        relation = (
-            "shorter than" if mine < theirs else ("tied with" if mine == theirs else "longer than")
-        )
-        text = (
-            f"Proposed's waypoint path is {mine:.2f} grid units (IQM), {relation} the "
-            f"shortest other learner, {best_other}, at {theirs:.2f}."
-        )
-        verdict = "agrees" if mine < theirs else "disagrees"
-        absent = [n for n in run.missing if n in PAPER_LEARNERS]
-        if absent and verdict == "agrees":  # a missing learner might fly shorter
-            text += f" Missing (not compared): {', '.join(absent)}."
-            verdict = "inconclusive"
-        claims.append(_claim(c3, verdict, text))
+        return _claim(c3, "inconclusive", "Too few learners reached the goal to compare lengths.")
+    others = {n: v for n, v in lengths.items() if n != "proposed"}
+    best_other = min(others, key=others.get)  # type: ignore[arg-type]
+    mine, theirs = lengths["proposed"], others[best_other]
+    relation = (
+        "shorter than" if mine < theirs else ("tied with" if mine == theirs else "longer than")
+    )
+    text = (
+        f"Proposed's waypoint path is {mine:.2f} grid units (IQM), {relation} the "
+        f"shortest other learner, {best_other}, at {theirs:.2f}."
+    )
+    verdict = "agrees" if mine < theirs else "disagrees"
+    absent = [n for n in run.missing if n in PAPER_LEARNERS]
+    if absent and verdict == "agrees":  # a missing learner might fly shorter
+        text += f" Missing (not compared): {', '.join(absent)}."
+        verdict = "inconclusive"
+    return _claim(c3, verdict, text)
+
+
+def _path_length_claim(run: RunData, lengths: dict[str, float]) -> dict[str, str]:
+    """Claim 3's figure: proposed's path is about 10.72 grid units on the paper's map."""
     c4 = f"proposed's path is about {PAPER_LENGTH_CELLS} grid units (paper's map)"
     length = lengths.get("proposed")
     if length is None:
-        claims.append(_claim(c4, "inconclusive", "No proposed seed flew a path."))
-    else:
-        rel = (length - PAPER_LENGTH_CELLS) / PAPER_LENGTH_CELLS
-        anyangle = run.references["anyangle"].length
-        text = (
-            f"Measured {length:.2f} grid units, {100 * rel:+.1f} % from {PAPER_LENGTH_CELLS} "
-            f"(any-angle reference on this map: {anyangle:.2f})."
+        return _claim(c4, "inconclusive", "No proposed seed flew a path.")
+    rel = (length - PAPER_LENGTH_CELLS) / PAPER_LENGTH_CELLS
+    anyangle = run.references["anyangle"].length
+    text = (
+        f"Measured {length:.2f} grid units, {100 * rel:+.1f} % from {PAPER_LENGTH_CELLS} "
+        f"(any-angle reference on this map: {anyangle:.2f})."
+    )
+    if run.grid.name != "paper":
+        return _claim(
+            c4,
+            "inconclusive",
+            text + f" This run's map is {run.grid.name!r}, not "
+            "the paper's, so the figure does not apply.",
         )
-        if run.grid.name != "paper":
-            claims.append(
-                _claim(
-                    c4,
-                    "inconclusive",
-                    text + f" This run's map is {run.grid.name!r}, not "
-                    "the paper's, so the figure does not apply.",
-                )
-            )
-        else:
-            close = abs(rel) <= LENGTH_TOLERANCE
-            claims.append(_claim(c4, "agrees" if close else "disagrees", text))
-    claims.append(learned_claim(run, prop))
-    return claims
+    close = abs(rel) <= LENGTH_TOLERANCE
+    return _claim(c4, "agrees" if close else "disagrees", text)
 
 
 def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:

@@ -83,54 +83,98 @@ def plot_top_view(run: RunData, path: Path) -> Path:
     return save_figure(fig, path)
 
 
+#: The two bars of a learner in the length chart: summary key, legend label, hatch.
+_LENGTH_BARS = (
+    ("planned_length_cells", "waypoint path", None),
+    ("flown_length_cells", "flown trajectory", "//"),
+)
+#: Width of one bar (a learner's pair of bars spans twice this).
+_BAR_WIDTH = 0.38
+
+
 def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
     """Waypoint and flown path lengths per learner (mean over seeds, CI bars, seeds as dots)."""
     fig = new_figure("lengths")
     ax = fig.add_subplot(1, 1, 1)
     names = list(run.learners)
-    kinds = (
-        ("planned_length_cells", "waypoint path", None),
-        ("flown_length_cells", "flown trajectory", "//"),
-    )
-    width = 0.38
     rng = np.random.default_rng(0)  # horizontal jitter of the seed dots only
-    for k, (key, _, hatch) in enumerate(kinds):
+    for k, (key, _, hatch) in enumerate(_LENGTH_BARS):
         for i, name in enumerate(names):
+            x = i + (k - 0.5) * _BAR_WIDTH
             entry = summary["learners"][name][key]
-            est = entry["mean"]
-            x = i + (k - 0.5) * width
-            if est["value"] is None:
-                ax.text(x, 0, "none\nflown", ha="center", va="bottom", fontsize=8)
-                continue
-            err = [[est["value"] - est["low"]], [est["high"] - est["value"]]]
-            ax.bar(
-                x,
-                est["value"],
-                width=width * 0.92,
-                color=learner_color(name),
-                alpha=0.55 if hatch else 0.9,
-                hatch=hatch,
-                edgecolor="black",
-                yerr=err,
-                capsize=4,
-            )
-            ax.text(
-                x,
-                est["high"],
-                f"{est['value']:.2f}\nn={est['n']}",
-                ha="center",
-                va="bottom",
-                fontsize=8,
-            )
-            vals = [v for v in entry["values"] if v is not None]
-            ax.scatter(
-                x + rng.uniform(-0.08, 0.08, len(vals)),
-                vals,
-                s=14,
-                color="black",
-                zorder=4,
-                label="one seed" if (i == 0 and k == 0) else None,
-            )
+            _length_bar(ax, x, entry, learner_color(name), hatch, rng, i == 0 and k == 0)
+    _length_references(ax, run)
+    ax.set_xticks(range(len(names)), names)
+    ax.set_xlabel("learner")
+    ax.set_ylabel("path length (grid units)")
+    tops = [PAPER_LENGTH_CELLS] + [r.length for r in run.references.values()]
+    for name in names:
+        for key, _, _ in _LENGTH_BARS:
+            high = summary["learners"][name][key]["mean"]["high"]
+            tops.append(high if high is not None else 0.0)
+    ax.set_ylim(0, 1.18 * max(tops))
+    ax.grid(axis="y", alpha=0.3)
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [
+        Patch(facecolor="#bbbbbb", edgecolor="black", hatch=h, label=label)
+        for _, label, h in _LENGTH_BARS
+    ]
+    ax.legend(handles=handles, loc="lower right", fontsize=8, framealpha=0.9)
+    ax.set_title(
+        f"Path length per learner: bar = mean over seeds, whisker = "
+        f"{100 * summary['settings']['confidence']:.0f} % bootstrap CI"
+    )
+    return save_figure(fig, path)
+
+
+def _length_bar(
+    ax: Any,
+    x: float,
+    entry: dict[str, Any],
+    color: str,
+    hatch: str | None,
+    rng: np.random.Generator,
+    label_seeds: bool,
+) -> None:
+    """One bar at ``x``: the mean length with its CI, its value and n, and the seeds as dots
+    (jittered by ``rng``; ``label_seeds`` gives the dots their legend entry)."""
+    est = entry["mean"]
+    if est["value"] is None:
+        ax.text(x, 0, "none\nflown", ha="center", va="bottom", fontsize=8)
+        return
+    err = [[est["value"] - est["low"]], [est["high"] - est["value"]]]
+    ax.bar(
+        x,
+        est["value"],
+        width=_BAR_WIDTH * 0.92,
+        color=color,
+        alpha=0.55 if hatch else 0.9,
+        hatch=hatch,
+        edgecolor="black",
+        yerr=err,
+        capsize=4,
+    )
+    ax.text(
+        x,
+        est["high"],
+        f"{est['value']:.2f}\nn={est['n']}",
+        ha="center",
+        va="bottom",
+        fontsize=8,
+    )
+    vals = [v for v in entry["values"] if v is not None]
+    ax.scatter(
+        x + rng.uniform(-0.08, 0.08, len(vals)),
+        vals,
+        s=14,
+        color="black",
+        zorder=4,
+        label="one seed" if label_seeds else None,
+    )
+
+
+def _length_references(ax: Any, run: RunData) -> None:
+    """Horizontal lines at the planner references' lengths and at the paper's 10.72."""
     for name, ref in run.references.items():
         style = REFERENCES[name]
         ax.axhline(
@@ -147,23 +191,3 @@ def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
         linewidth=1.4,
         label=f"paper's proposed ({PAPER_LENGTH_CELLS}, paper's map)",
     )
-    ax.set_xticks(range(len(names)), names)
-    ax.set_xlabel("learner")
-    ax.set_ylabel("path length (grid units)")
-    tops = [PAPER_LENGTH_CELLS] + [r.length for r in run.references.values()]
-    for name in names:
-        for key, _, _ in kinds:
-            high = summary["learners"][name][key]["mean"]["high"]
-            tops.append(high if high is not None else 0.0)
-    ax.set_ylim(0, 1.18 * max(tops))
-    ax.grid(axis="y", alpha=0.3)
-    handles, _ = ax.get_legend_handles_labels()
-    handles += [
-        Patch(facecolor="#bbbbbb", edgecolor="black", hatch=h, label=label) for _, label, h in kinds
-    ]
-    ax.legend(handles=handles, loc="lower right", fontsize=8, framealpha=0.9)
-    ax.set_title(
-        f"Path length per learner: bar = mean over seeds, whisker = "
-        f"{100 * summary['settings']['confidence']:.0f} % bootstrap CI"
-    )
-    return save_figure(fig, path)

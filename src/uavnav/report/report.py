@@ -334,11 +334,23 @@ def render_markdown(
     run: RunData, summary: dict[str, Any], figures: list[Path], animation: list[Path]
 ) -> str:
     """The report as markdown; images linked by path relative to the run folder."""
-    s = summary["settings"]
-    conf = f"{100 * s['confidence']:.0f} %"
-    m = summary["map"]
-    man = run.manifest
+    conf = f"{100 * summary['settings']['confidence']:.0f} %"
     out = [
+        *_opening_lines(summary),
+        *_result_sections(run, summary, conf),
+        *_claim_lines(summary),
+        *_figure_lines(run, figures, animation),
+        *generalisation_section(run.root),
+        *_definition_lines(summary),
+        *_run_lines(run),
+    ]
+    return "\n".join(out)
+
+
+def _opening_lines(summary: dict[str, Any]) -> list[str]:
+    """The title, the map and its references, and the learners the run is missing."""
+    m = summary["map"]
+    return [
         f"# uavnav comparison on map '{m['name']}'",
         "",
         f"Map {m['shape'][0]}×{m['shape'][1]}×{m['shape'][2]} cells of "
@@ -350,6 +362,14 @@ def render_markdown(
         + ".",
         "",
         *missing_lines(summary),
+    ]
+
+
+def _result_sections(run: RunData, summary: dict[str, Any], conf: str) -> list[str]:
+    """The tables: results per learner, the learners' cards, the unknown map, flight safety,
+    learned or rule, and the probability that proposed beats each learner."""
+    s = summary["settings"]
+    return [
         "## Results per learner",
         "",
         f"Each cell: interquartile mean over seeds [{conf} percentile bootstrap CI, "
@@ -394,12 +414,20 @@ def render_markdown(
         "",
         *improvement_table(summary),
         "",
-        "## The paper's claims, checked against this run",
-        "",
     ]
+
+
+def _claim_lines(summary: dict[str, Any]) -> list[str]:
+    """The paper's claims, each with its verdict, checked against this run."""
+    out = ["## The paper's claims, checked against this run", ""]
     for c in summary["claims"]:
         out.append(f"- **{c['verdict']}** — *{c['claim']}*: {c['text']}")
-    out += ["", "## Figures", ""]
+    return out
+
+
+def _figure_lines(run: RunData, figures: list[Path], animation: list[Path]) -> list[str]:
+    """The figures, the animation and the viewer, linked relative to the run folder."""
+    out = ["", "## Figures", ""]
     for path in figures:
         rel = path.relative_to(run.root).as_posix()
         out += [f"![{path.stem}]({rel})", ""]
@@ -407,12 +435,22 @@ def render_markdown(
         rel = path.relative_to(run.root).as_posix()
         out += [f"Animation: [{rel}]({rel})" if path.suffix == ".mp4" else f"![flight]({rel})", ""]
     out += ["Interactive 3D viewer: [viewer.html](viewer.html)", ""]
-    out += generalisation_section(run.root)
-    out += ["## Definitions", ""]
+    return out
+
+
+def _definition_lines(summary: dict[str, Any]) -> list[str]:
+    """What each field of summary.json means."""
+    out = ["## Definitions", ""]
     out += [f"- `{k}`: {v}" for k, v in DEFINITIONS.items()]
     if summary["unknown_map"]:
         out += [f"- `unknown_map.{k}`: {v}" for k, v in UNKNOWN_MAP_DEFINITIONS.items()]
-    out += [
+    return out
+
+
+def _run_lines(run: RunData) -> list[str]:
+    """How the run was made: seeds, command, date, versions and the resolved config."""
+    man = run.manifest
+    return [
         "",
         "## Run",
         "",
@@ -428,7 +466,6 @@ def render_markdown(
         "```",
         "",
     ]
-    return "\n".join(out)
 
 
 def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Path:

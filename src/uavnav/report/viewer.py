@@ -15,8 +15,9 @@ import numpy as np
 import plotly.graph_objects as go
 
 from uavnav.io import atomic_path
+from uavnav.maps import GridMap
 from uavnav.report.level_of_detail import obstacle_surface
-from uavnav.report.run_records import RunData
+from uavnav.report.run_records import LearnerRun, RunData
 from uavnav.report.style import GOAL_COLOR, OBSTACLE_COLOR, REFERENCES, learner_color
 from uavnav.report.voxels import quad_mesh
 
@@ -42,30 +43,45 @@ def _path_trace(points: np.ndarray, **style: Any) -> go.Scatter3d:
 
 def build_viewer(run: RunData, max_faces: int = VIEWER_FACES) -> go.Figure:
     """The 3D scene: obstacles, start/goal, references, and every learner's paths and flights."""
-    grid = run.grid
     fig = go.Figure()
+    _add_obstacles(fig, run.grid, max_faces)
+    _add_start_and_goal(fig, run.grid)
+    _add_references(fig, run)
+    for name, learner in run.learners.items():
+        _add_learner(fig, run.grid, name, learner)
+    _lay_out(fig, run.grid)
+    return fig
+
+
+def _add_obstacles(fig: go.Figure, grid: GridMap, max_faces: int) -> None:
+    """The obstacles' exposed faces as one mesh, within ``max_faces`` (none on an empty map)."""
     surface = obstacle_surface(grid, max_faces)
     cells, triangles = quad_mesh(surface.corners)
-    if len(cells):
-        # float32 and int32: half the bytes plotly writes, still sub-micrometre on a 100 m map
-        vertices = (np.asarray(grid.origin) + cells * np.asarray(grid.cell_size)).astype(np.float32)
-        triangles = triangles.astype(np.int32)
-        fig.add_trace(
-            go.Mesh3d(
-                x=vertices[:, 0],
-                y=vertices[:, 1],
-                z=vertices[:, 2],
-                i=triangles[:, 0],
-                j=triangles[:, 1],
-                k=triangles[:, 2],
-                color=OBSTACLE_COLOR,
-                opacity=0.35,
-                flatshading=True,
-                name=f"obstacles ({surface.note()})" if surface.note() else "obstacles",
-                showlegend=True,
-                hoverinfo="skip",
-            )
+    if not len(cells):
+        return
+    # float32 and int32: half the bytes plotly writes, still sub-micrometre on a 100 m map
+    vertices = (np.asarray(grid.origin) + cells * np.asarray(grid.cell_size)).astype(np.float32)
+    triangles = triangles.astype(np.int32)
+    fig.add_trace(
+        go.Mesh3d(
+            x=vertices[:, 0],
+            y=vertices[:, 1],
+            z=vertices[:, 2],
+            i=triangles[:, 0],
+            j=triangles[:, 1],
+            k=triangles[:, 2],
+            color=OBSTACLE_COLOR,
+            opacity=0.35,
+            flatshading=True,
+            name=f"obstacles ({surface.note()})" if surface.note() else "obstacles",
+            showlegend=True,
+            hoverinfo="skip",
         )
+    )
+
+
+def _add_start_and_goal(fig: go.Figure, grid: GridMap) -> None:
+    """A marker on the start and one on the goal."""
     for label, cell, color, symbol in (
         ("start", grid.start, "white", "circle"),
         ("goal", grid.goal, GOAL_COLOR, "diamond"),
@@ -81,7 +97,12 @@ def build_viewer(run: RunData, max_faces: int = VIEWER_FACES) -> go.Figure:
                 marker=dict(size=8, color=color, symbol=symbol, line=dict(color="black", width=2)),
             )
         )
-    # Planner references (pruned waypoints) and the learning-free rule's path where it arrives.
+
+
+def _add_references(fig: go.Figure, run: RunData) -> None:
+    """Planner references (pruned waypoints) and the learning-free rule's path where it
+    arrives."""
+    grid = run.grid
     drawn = [
         (name, grid.to_metric(ref.waypoints), f"({ref.length:.2f} cells)", "dash", 4)
         for name, ref in run.references.items()
@@ -101,34 +122,41 @@ def build_viewer(run: RunData, max_faces: int = VIEWER_FACES) -> go.Figure:
                 marker=dict(size=width - 1, color=style["color"]),
             )
         )
-    for name, learner in run.learners.items():
-        color = learner_color(name)
-        for seed in sorted(learner.evals):
-            ev = learner.evals[seed]
-            fig.add_trace(
-                _path_trace(
-                    grid.to_metric(ev.path),
-                    mode="lines+markers",
-                    name=f"{name} grid path (seed {seed})",
-                    legendgroup=name,
-                    legendgrouptitle_text=name,
-                    line=dict(color=color, width=3, dash="dot"),
-                    marker=dict(size=2, color=color),
-                    hovertext=f"{name} seed {seed}: {ev.outcome}, {ev.steps} steps",
-                )
+
+
+def _add_learner(fig: go.Figure, grid: GridMap, name: str, learner: LearnerRun) -> None:
+    """A learner's greedy grid paths and flown trajectories, one legend group per learner."""
+    color = learner_color(name)
+    for seed in sorted(learner.evals):
+        ev = learner.evals[seed]
+        fig.add_trace(
+            _path_trace(
+                grid.to_metric(ev.path),
+                mode="lines+markers",
+                name=f"{name} grid path (seed {seed})",
+                legendgroup=name,
+                legendgrouptitle_text=name,
+                line=dict(color=color, width=3, dash="dot"),
+                marker=dict(size=2, color=color),
+                hovertext=f"{name} seed {seed}: {ev.outcome}, {ev.steps} steps",
             )
-        for f in sorted(learner.flights, key=lambda f: f.seed):
-            fig.add_trace(
-                _path_trace(
-                    f.flown,
-                    mode="lines",
-                    name=f"{name} flown (seed {f.seed})",
-                    legendgroup=name,
-                    legendgrouptitle_text=name,
-                    line=dict(color=color, width=6),
-                    hovertext=f"{name} seed {f.seed}: RMSE {100 * f.rmse_m:.1f} cm",
-                )
+        )
+    for f in sorted(learner.flights, key=lambda f: f.seed):
+        fig.add_trace(
+            _path_trace(
+                f.flown,
+                mode="lines",
+                name=f"{name} flown (seed {f.seed})",
+                legendgroup=name,
+                legendgrouptitle_text=name,
+                line=dict(color=color, width=6),
+                hovertext=f"{name} seed {f.seed}: RMSE {100 * f.rmse_m:.1f} cm",
             )
+        )
+
+
+def _lay_out(fig: go.Figure, grid: GridMap) -> None:
+    """Axes in metres over the whole map, in its true proportions; the legend toggles groups."""
     lo = np.asarray(grid.origin)
     hi = lo + np.asarray(grid.shape) * np.asarray(grid.cell_size)
     span = hi - lo
@@ -144,7 +172,6 @@ def build_viewer(run: RunData, max_faces: int = VIEWER_FACES) -> go.Figure:
         legend=dict(groupclick="togglegroup", itemsizing="constant"),
         margin=dict(l=0, r=0, t=40, b=0),
     )
-    return fig
 
 
 def write_viewer(run: RunData, path: Path) -> Path:
