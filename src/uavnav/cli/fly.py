@@ -46,10 +46,24 @@ def fly(
     """Prune, smooth (minimum snap), check and fly a path; write DIR/flight.json, figures and
     exports."""
     from uavnav.config.convert import to_dict
-    from uavnav.flight.mission import FlightConfig, monte_carlo, safety_numbers
-    from uavnav.flight.mission import fly as fly_one
-    from uavnav.flight_folder import paths_from_eval, write_flight_folder
     from uavnav.maps import load_map
+
+    settings, navigating, navigated = _fly_settings(config, overrides, path, seeds)
+    # Every refusal before the work, and the folder opened only after it: a flight refused on
+    # the way (a clearance the map cannot give) leaves --out as it was, --force or not.
+    check_run_folder(out, to_dict(settings), kind="flight", force=force, resumable=False)
+    grid = load_map(map_spec)
+    record, jobs = _flight_jobs(grid, path, navigated, navigating, seeds)
+    flights, runs = _fly_jobs(grid, jobs, settings, trials)
+    _write_flights(out, settings, force, grid, path, record, flights, runs)
+
+
+def _fly_settings(
+    config: Path | None, overrides: list[str], path: str, seeds: int | None
+) -> tuple[Any, list[str], bool]:
+    """The FlightConfig of --config and --set, the --set items meant for a navigator (sensor,
+    belief, mdp), and whether --path is one; those items and --seeds are refused otherwise."""
+    from uavnav.flight.mission import FlightConfig
 
     navigating = [item for item in overrides if item.strip().startswith(NAVIGATE_SECTIONS)]
     settings = load_config(FlightConfig, config, [o for o in overrides if o not in navigating])
@@ -60,26 +74,40 @@ def fly(
             f"{given} applies to a path navigated through a sensor (--path "
             f"{' | '.join(REFERENCE_NAMES)} | RUN_FOLDER), not to --path {path}"
         )
-    # Every refusal before the work, and the folder opened only after it: a flight refused on
-    # the way (a clearance the map cannot give) leaves --out as it was, --force or not.
-    check_run_folder(out, to_dict(settings), kind="flight", force=force, resumable=False)
-    grid = load_map(map_spec)
+    return settings, navigating, navigated
+
+
+def _flight_jobs(
+    grid: Any, path: str, navigated: bool, navigating: list[str], seeds: int | None
+) -> tuple[dict[str, Any] | None, list[tuple[str, int | None, Any, Any]]]:
+    """The paths --path names, as (label, seed, cells, the map they are checked in), and the
+    navigate.json data when they were navigated through a sensor (else None)."""
+    from uavnav.flight_folder import paths_from_eval
+
     if path in get_args(PlannerName):
         from uavnav.plan.anyangle import anyangle
         from uavnav.plan.astar import astar
 
         plan = (astar if path == "astar" else anyangle)(grid)
-        jobs = [(plan.planner, None, plan.cells, grid)]
-    elif path.endswith(".json"):
-        jobs = [(*job, grid) for job in paths_from_eval(grid, path)]
-    elif navigated:
-        record, jobs = _navigated_paths(grid, path, navigating, seeds)
-    else:
-        planners = ", ".join(get_args(PlannerName))
-        raise ConfigError(
-            f"--path must be {planners}, an eval.json file, a navigator "
-            f"({', '.join(REFERENCE_NAMES)}) or a run folder, got {path!r}"
-        )
+        return None, [(plan.planner, None, plan.cells, grid)]
+    if path.endswith(".json"):
+        return None, [(*job, grid) for job in paths_from_eval(grid, path)]
+    if navigated:
+        return _navigated_paths(grid, path, navigating, seeds)  # type: ignore[return-value]
+    planners = ", ".join(get_args(PlannerName))
+    raise ConfigError(
+        f"--path must be {planners}, an eval.json file, a navigator "
+        f"({', '.join(REFERENCE_NAMES)}) or a run folder, got {path!r}"
+    )
+
+
+def _fly_jobs(
+    grid: Any, jobs: list[tuple[str, int | None, Any, Any]], settings: Any, trials: int
+) -> tuple[list[Any], list[dict[str, Any]]]:
+    """Fly every path (and its ``trials`` disturbance draws), printing a line for each."""
+    from uavnav.flight.mission import fly as fly_one
+    from uavnav.flight.mission import monte_carlo, safety_numbers
+
     flights, runs = [], []
     for label, seed, cells, seen in jobs:
         # a navigated path is smoothed and checked in the cells its drone flew through; the
@@ -88,28 +116,55 @@ def fly(
         if seen is not grid:
             flight.record["true_map"] = safety_numbers(grid, flight.result, settings.clearance)
         flights.append(flight)
-        r = flight.record
         name = f"{label}{'' if seed is None else f' seed {seed}'}"
-        closest = "n/a" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.3f} m"
-        mark = " BELOW CLEARANCE" if r["below_clearance"] else ""
-        mark = " COLLISION" if r["collision"] else mark
-        typer.echo(
-            f"{name}: {r['duration_s']:.2f} s, "
-            f"{r['flown_length_m']:.2f} m flown, RMSE {100 * r['rmse_m']:.3f} cm, "
-            f"max {100 * r['max_error_m']:.3f} cm, min clearance {closest} "
-            f"(configured {r['clearance_m']} m){mark}, active limit {r['active_limit']}"
-        )
+        _echo_flight(name, flight.record)
         if trials:
             mc = monte_carlo(seen, cells, settings, trials, label=label, seed=seed)
             runs.append(mc)
-            typer.echo(
-                f"{name}: {mc['trials']} trials, "
-                f"collision rate {100 * mc['collision_rate']:.1f} %, "
-                f"below clearance {100 * mc['below_clearance_rate']:.1f} %, RMSE p50/p95 "
-                f"{100 * mc['rmse_m']['p50']:.2f}/{100 * mc['rmse_m']['p95']:.2f} cm, "
-                f"max error p95 {100 * mc['max_error_m']['p95']:.2f} cm, min clearance "
-                f"{_fmt_m(mc['min_clearance_m']['min'])}"
-            )
+            _echo_trials(name, mc)
+    return flights, runs
+
+
+def _echo_flight(name: str, r: dict[str, Any]) -> None:
+    """One flight's line: time, length, tracking error, clearance and the limit it met."""
+    closest = "n/a" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.3f} m"
+    mark = " BELOW CLEARANCE" if r["below_clearance"] else ""
+    mark = " COLLISION" if r["collision"] else mark
+    typer.echo(
+        f"{name}: {r['duration_s']:.2f} s, "
+        f"{r['flown_length_m']:.2f} m flown, RMSE {100 * r['rmse_m']:.3f} cm, "
+        f"max {100 * r['max_error_m']:.3f} cm, min clearance {closest} "
+        f"(configured {r['clearance_m']} m){mark}, active limit {r['active_limit']}"
+    )
+
+
+def _echo_trials(name: str, mc: dict[str, Any]) -> None:
+    """A path's disturbance trials in one line: rates and error percentiles."""
+    typer.echo(
+        f"{name}: {mc['trials']} trials, "
+        f"collision rate {100 * mc['collision_rate']:.1f} %, "
+        f"below clearance {100 * mc['below_clearance_rate']:.1f} %, RMSE p50/p95 "
+        f"{100 * mc['rmse_m']['p50']:.2f}/{100 * mc['rmse_m']['p95']:.2f} cm, "
+        f"max error p95 {100 * mc['max_error_m']['p95']:.2f} cm, min clearance "
+        f"{_fmt_m(mc['min_clearance_m']['min'])}"
+    )
+
+
+def _write_flights(
+    out: Path,
+    settings: Any,
+    force: bool,
+    grid: Any,
+    path: str,
+    record: dict[str, Any] | None,
+    flights: list[Any],
+    runs: list[dict[str, Any]],
+) -> None:
+    """Open the run folder (only now, after every refusal) and write the flights into it, with
+    navigate.json for navigated paths."""
+    from uavnav.config.convert import to_dict
+    from uavnav.flight_folder import write_flight_folder
+
     open_run_folder(
         out,
         to_dict(settings),
@@ -118,12 +173,12 @@ def fly(
         extra={
             "map": grid.describe(),
             "path": path,
-            **({"navigate": record["navigate"]} if navigated else {}),
+            **({"navigate": record["navigate"]} if record is not None else {}),
         },
         grid=grid,
         resumable=False,
     )
-    if navigated:
+    if record is not None:
         from uavnav.io import write_json
 
         write_json(out / "navigate.json", record)

@@ -54,7 +54,7 @@ def navigate(
     from uavnav.config.convert import to_dict
     from uavnav.errors import ConfigError
     from uavnav.maps import load_map
-    from uavnav.navigate import Episode, check_flight_settings
+    from uavnav.navigate import check_flight_settings
     from uavnav.navigate import navigate as run_navigate
     from uavnav.runs import open_run_folder
 
@@ -73,40 +73,54 @@ def navigate(
         grid=grid,
         resumable=False,
     )
-
-    def report(e: Episode) -> None:
-        ms = e.decision_ms
-        mean = sum(ms) / len(ms) if ms else float("nan")
-        typer.echo(
-            f"seed {e.seed}: {e.outcome}, {e.steps} steps (oracle {e.oracle_steps}), "
-            f"{e.collisions} collisions, {e.replans} replans, decision {mean:.2f} ms mean"
-        )
-
     data = run_navigate(
-        grid, navigator, settings, Path(out), scans=scans, progress=report, fly=fly, trials=trials
+        grid,
+        navigator,
+        settings,
+        Path(out),
+        scans=scans,
+        progress=_echo_episode,
+        fly=fly,
+        trials=trials,
     )
+    _echo_summary(data, f"{navigator.name} on {grid.name}", Path(out) / "navigate.json", fly)
+
+
+def _echo_episode(e: Any) -> None:
+    """One episode's line (a :class:`~uavnav.navigate.Episode`), printed as it ends."""
+    ms = e.decision_ms
+    mean = sum(ms) / len(ms) if ms else float("nan")
+    typer.echo(
+        f"seed {e.seed}: {e.outcome}, {e.steps} steps (oracle {e.oracle_steps}), "
+        f"{e.collisions} collisions, {e.replans} replans, decision {mean:.2f} ms mean"
+    )
+
+
+def _echo_summary(data: dict[str, Any], what: str, written: Path, fly: bool) -> None:
+    """The run's summary lines: the episodes, and with ``fly`` the flights and their trials."""
     s = data["summary"]
     ratio = "–" if s["steps_over_oracle"] is None else f"{s['steps_over_oracle']:.3f}"
     typer.echo(
-        f"{navigator.name} on {grid.name}: success {100 * s['success_rate']:.0f} % of "
+        f"{what}: success {100 * s['success_rate']:.0f} % of "
         f"{s['episodes']}, steps / oracle {ratio}, {s['collisions']} collisions; wrote "
-        f"{Path(out) / 'navigate.json'}"
+        f"{written}"
     )
-    if fly:
-        f = data["flight"]["summary"]
-        clearance = "–" if f["min_clearance_m"] is None else f"{f['min_clearance_m']:.3f} m"
+    if not fly:
+        return
+    f = data["flight"]["summary"]
+    clearance = "–" if f["min_clearance_m"] is None else f"{f['min_clearance_m']:.3f} m"
+    typer.echo(
+        f"flown: {f['flights']} flight(s), {f['reached_goal']} at the goal, "
+        f"{f['flights_with_collision']} with a collision on the true map, min clearance "
+        f"{clearance}, {f['replans_mean']} replans mean ({f['replans_refused']} refused)"
+    )
+    if "trials" in f:
+        mc = f["trials"]
         typer.echo(
-            f"flown: {f['flights']} flight(s), {f['reached_goal']} at the goal, "
-            f"{f['flights_with_collision']} with a collision on the true map, min clearance "
-            f"{clearance}, {f['replans_mean']} replans mean ({f['replans_refused']} refused)"
+            f"Monte Carlo: {mc['flights']} flights, collision rate "
+            f"{100 * mc['collision_rate']:.1f} %, min clearance "
+            f"{mc['min_clearance_m']['min']:.3f} m (p5 {mc['min_clearance_m']['p5']:.3f})"
         )
-        if "trials" in f:
-            mc = f["trials"]
-            typer.echo(
-                f"Monte Carlo: {mc['flights']} flights, collision rate "
-                f"{100 * mc['collision_rate']:.1f} %, min clearance "
-                f"{mc['min_clearance_m']['min']:.3f} m (p5 {mc['min_clearance_m']['p5']:.3f})"
-            )
 
 
 def policy_settings(

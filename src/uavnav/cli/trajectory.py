@@ -99,15 +99,39 @@ def trajectory(
     timing, yaw, clearance (with --map), feasibility stretching, sampling rate and geographic
     origin; defaults ← --config ← --set ← the flags given.
     """
+    settings = _settings(config, overrides, v_max, a_max, optimize, yaw, rate, lat, lon, alt)
+    _write_exports(waypoints_file, out, map_spec, settings, force)
+
+
+def _settings(
+    config: Path | None,
+    overrides: list[str],
+    v_max: float | None,
+    a_max: float | None,
+    optimize: bool | None,
+    yaw: YawMode | None,
+    rate: float | None,
+    lat: float | None,
+    lon: float | None,
+    alt: float | None,
+) -> FlightConfig:
+    """The FlightConfig of the defaults, --config, --set and the flags given, in that order."""
     from uavnav.config import load_config
 
     given: dict[str, Any] = {"v_max": v_max, "a_max": a_max, "export_rate_hz": rate}
     given |= {"yaw": yaw, "optimize_timing": optimize}
     given["export_origin"] = {"latitude_deg": lat, "longitude_deg": lon, "altitude_m": alt}
-    settings = load_config(FlightConfig, config, overrides, options.given_flags(given))
-    origin = settings.export_origin
+    return load_config(FlightConfig, config, overrides, options.given_flags(given))
+
+
+def _write_exports(
+    waypoints_file: Path, out: Path, map_spec: str | None, settings: FlightConfig, force: bool
+) -> None:
+    """Refuse what cannot be written, smooth the waypoints, write the four exports and print
+    a summary of the trajectory (JSON)."""
     from uavnav.runs import check_writable, refuse_overwrite
 
+    origin = settings.export_origin
     if out.exists() and not out.is_dir():
         raise TrajectoryError(f"--out {out} is a file; give a folder for the exports")
     check_writable(out, folder=True)
