@@ -373,24 +373,7 @@ def compare(
     held-out random maps beside this run's one-map ``proposed`` policy (the paper's coordinate
     encoding) and A*, into ``generalist.json`` / ``generalist.png``, which the report shows.
     """
-    import json
-
-    check_workers(workers)
-    grid.require_reachable()
-    from uavnav.learn.memory import check_training_memory, network_input_size
-
-    for variant in config.learners():  # refuse an oversized learner before the folder opens
-        cfg = config.train_config(variant)
-        check_training_memory(cfg, network_input_size(cfg, grid.shape), grid_shape=grid.shape)
-    if config.sensor.kind != "none":
-        from uavnav.compare_unknown import navigate_config
-        from uavnav.navigate import check_fits
-
-        check_fits(grid, navigate_config(config))
-    if generalist is not None:
-        from uavnav.learn.policy import load_policy
-
-        load_policy(generalist)  # refuse a bad checkpoint before any training
+    _refuse_before_opening(grid, config, generalist, workers)
     out = Path(out)
     resumed = open_run_folder(
         out,
@@ -408,6 +391,51 @@ def compare(
     if not resumed:
         grid.save(out / "map.npz")
     write_json(out / "references.json", references(grid, config.mdp, references_gamma(config)))
+    _train_and_fly(grid, config, out, workers, progress)
+    if config.sensor.kind != "none":
+        from uavnav.compare_unknown import navigate_rows
+
+        navigate_rows(grid, config, out)
+    if generalist is not None:
+        _evaluate_generalist(generalist, config, out)
+    if report:
+        from uavnav.report.report import build_report
+
+        build_report(out)
+    return out
+
+
+def _refuse_before_opening(
+    grid: GridMap, config: CompareConfig, generalist: str | Path | None, workers: int
+) -> None:
+    """Every refusal that needs no run folder, before one opens: the workers, an unreachable
+    goal, a learner too big for memory, a sensor's belief that does not fit, a bad generalist
+    checkpoint."""
+    check_workers(workers)
+    grid.require_reachable()
+    from uavnav.learn.memory import check_training_memory, network_input_size
+
+    for variant in config.learners():  # refuse an oversized learner before the folder opens
+        cfg = config.train_config(variant)
+        check_training_memory(cfg, network_input_size(cfg, grid.shape), grid_shape=grid.shape)
+    if config.sensor.kind != "none":
+        from uavnav.compare_unknown import navigate_config
+        from uavnav.navigate import check_fits
+
+        check_fits(grid, navigate_config(config))
+    if generalist is not None:
+        from uavnav.learn.policy import load_policy
+
+        load_policy(generalist)  # refuse a bad checkpoint before any training
+
+
+def _train_and_fly(
+    grid: GridMap, config: CompareConfig, out: Path, workers: int, progress: bool
+) -> None:
+    """Train every learner not yet evaluated (in ``workers`` processes when > 1) and fly its
+    greedy path into ``flight/{variant}.json``."""
+    import json
+
     if workers > 1:
         train_in_workers(grid, config, out, workers, progress=progress)
     for variant in config.learners():
@@ -419,19 +447,14 @@ def compare(
                 grid, config.train_config(variant), folder, progress=progress
             )
         write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
-    if config.sensor.kind != "none":
-        from uavnav.compare_unknown import navigate_rows
 
-        navigate_rows(grid, config, out)
-    if generalist is not None:
-        from uavnav.generalisation import evaluate_checkpoint, write_evaluation
 
-        one_map = out / "train" / "proposed"
-        baseline = one_map if (one_map / "eval.json").is_file() else None
-        result = evaluate_checkpoint(generalist, None, config.generalist_maps, baseline=baseline)
-        write_evaluation(result, out / "generalist.json")
-    if report:
-        from uavnav.report.report import build_report
+def _evaluate_generalist(generalist: str | Path, config: CompareConfig, out: Path) -> None:
+    """The generalist's policy on held-out random maps beside this run's one-map ``proposed``
+    (when it has one): ``generalist.json`` and ``.png``."""
+    from uavnav.generalisation import evaluate_checkpoint, write_evaluation
 
-        build_report(out)
-    return out
+    one_map = out / "train" / "proposed"
+    baseline = one_map if (one_map / "eval.json").is_file() else None
+    result = evaluate_checkpoint(generalist, None, config.generalist_maps, baseline=baseline)
+    write_evaluation(result, out / "generalist.json")

@@ -227,6 +227,42 @@ def evaluate_checkpoint(
     """
     check_delta(delta)
     run = Path(run_dir)
+    files, maps_cfg = _held_out_source(run, map_spec, map_overrides)
+    policies = [load_policy(run)]  # before the maps: an unfinished run is refused at once
+    if baseline is not None:
+        policies.append(load_policy(baseline))
+    grids, names = _held_out_grids(files, maps_cfg, count, seed_base)
+    for policy in policies:
+        _check_encodable(policy, grids)
+    astar_steps = [astar(g).steps for g in grids]
+    if _trained_with_a_sensor(run, policies[0], sensor_overrides, delta):
+        return _sensing_evaluation(
+            run, policies, grids, names, astar_steps, maps_cfg, files, sensor_overrides
+        )
+    bank = map_bank(grids)
+    start = time.perf_counter()
+    table = [_astar_row(astar_steps)]
+    for policy in policies:
+        table += _policy_rows(policy, bank, names, astar_steps, delta)
+    table += _rule_rows(bank, policies[0].config.mdp, names, astar_steps)
+    maps_record = _maps_record(grids, names, astar_steps, maps_cfg, files)
+    return {
+        "run": str(run),
+        "maps": maps_record,
+        "delta": None if delta is None else _delta_record(delta),
+        "delta_overridden": delta is not None,
+        "policies": table,
+        "seconds": round(time.perf_counter() - start, 3),
+    }
+
+
+def _held_out_source(
+    run: Path,
+    map_spec: str | RandomMapConfig | None,
+    map_overrides: list[str] | tuple[str, ...],
+) -> tuple[list[Path] | None, RandomMapConfig | None]:
+    """Where the held-out maps come from: the map files ``map_spec`` names, or else the random
+    map distribution (over the run's training maps, see :func:`evaluate_checkpoint`)."""
     manifest = read_manifest(run)
     train_maps = RandomMapConfig()
     if manifest.get("kind") == "generalist":
@@ -242,58 +278,48 @@ def evaluate_checkpoint(
         base = map_spec if isinstance(map_spec, RandomMapConfig) else train_maps
         spec = map_spec if isinstance(map_spec, str) else None
         maps_cfg = held_out_distribution(spec, base, map_overrides)
-    policies = [load_policy(run)]  # before the maps: an unfinished run is refused at once
-    if baseline is not None:
-        policies.append(load_policy(baseline))
+    return files, maps_cfg
+
+
+def _held_out_grids(
+    files: list[Path] | None, maps_cfg: RandomMapConfig | None, count: int, seed_base: int
+) -> tuple[list[GridMap], list[dict[str, Any]]]:
+    """The held-out maps, and what names each in the result (its file or its seed)."""
     if files is not None:
-        grids = load_map_files(files)
-        names: list[dict[str, Any]] = [{"map_file": str(f)} for f in files]
-    else:
-        grids = held_out_maps(maps_cfg, count, seed_base)  # type: ignore[arg-type]
-        names = [{"map_seed": s} for s in range(seed_base, seed_base + count)]
-    for policy in policies:
-        _check_encodable(policy, grids)
-    astar_steps = [astar(g).steps for g in grids]
-    if policies[0].config.sensor.kind == "none" and sensor_overrides:
-        raise ConfigError(
-            f"--set {' '.join(sensor_overrides)}: {run} was trained without a sensor, on the "
-            "whole map"
-        )
-    if policies[0].config.sensor.kind != "none":
-        if delta is not None:
+        return load_map_files(files), [{"map_file": str(f)} for f in files]
+    grids = held_out_maps(maps_cfg, count, seed_base)  # type: ignore[arg-type]
+    return grids, [{"map_seed": s} for s in range(seed_base, seed_base + count)]
+
+
+def _trained_with_a_sensor(
+    run: Path, policy: Policy, sensor_overrides: list[str] | tuple[str, ...], delta: float | None
+) -> bool:
+    """Whether the run flies through a sensor; refuses the options that do not apply (sensor
+    settings for a run on the whole map, ``--delta`` for one with a sensor)."""
+    if policy.config.sensor.kind == "none":
+        if sensor_overrides:
             raise ConfigError(
-                f"--delta: {run} was trained with a sensor; its networks fly the maps as "
-                "trained (their own δ on the belief)"
+                f"--set {' '.join(sensor_overrides)}: {run} was trained without a sensor, on the "
+                "whole map"
             )
-        return _sensing_evaluation(
-            run, policies, grids, names, astar_steps, maps_cfg, files, sensor_overrides
+        return False
+    if delta is not None:
+        raise ConfigError(
+            f"--delta: {run} was trained with a sensor; its networks fly the maps as "
+            "trained (their own δ on the belief)"
         )
-    bank = map_bank(grids)
-    start = time.perf_counter()
-    table = [
-        {
-            "label": "astar",
-            "decides": "planner",
-            "run": None,
-            "summary": summarize(
-                [
-                    {"outcome": "goal", "ratio": 1.0, "steps": a, "astar_steps": a}
-                    for a in astar_steps
-                ]
-            ),
-        }
-    ]
-    for policy in policies:
-        table += _policy_rows(policy, bank, names, astar_steps, delta)
-    table += _rule_rows(bank, policies[0].config.mdp, names, astar_steps)
-    maps_record = _maps_record(grids, names, astar_steps, maps_cfg, files)
+    return True
+
+
+def _astar_row(astar_steps: list[int]) -> dict[str, Any]:
+    """A*'s row: every map reached in its own steps (ratio 1 by definition)."""
     return {
-        "run": str(run),
-        "maps": maps_record,
-        "delta": None if delta is None else _delta_record(delta),
-        "delta_overridden": delta is not None,
-        "policies": table,
-        "seconds": round(time.perf_counter() - start, 3),
+        "label": "astar",
+        "decides": "planner",
+        "run": None,
+        "summary": summarize(
+            [{"outcome": "goal", "ratio": 1.0, "steps": a, "astar_steps": a} for a in astar_steps]
+        ),
     }
 
 
@@ -330,8 +356,8 @@ def _sensing_evaluation(
     and the navigators that do not learn (D* Lite, replanned A*, mdp-planning, the rule, the
     oracle) fly every map once through the run's sensor, with the same noise on a map for every
     row (its noise seed is the map's index); the episodes have ``uavnav navigate``'s fields."""
-    from uavnav.learn.sensing import LearnedNavigator
-    from uavnav.navigate import NavigateConfig, World, episode_summary
+    from uavnav.config import load_config
+    from uavnav.navigate import NavigateConfig, World
     from uavnav.plan.navigators import REFERENCE_NAMES, reference_navigator
 
     config = policies[0].config
@@ -341,51 +367,15 @@ def _sensing_evaluation(
                 f"--baseline {other.run_dir} was trained with another sensor or belief model "
                 f"than {run}; compare runs of one sensor"
             )
-    from uavnav.config import load_config
-
     trained = {name: to_dict(getattr(config, name)) for name in ("sensor", "belief", "mdp")}
     nav = load_config(NavigateConfig, None, sensor_overrides, base=trained)
     world = World(grids[0], nav)
     start = time.perf_counter()
 
     def row(label: str, decides: str, make: Any, extra: dict[str, Any]) -> dict[str, Any]:
-        episodes = []
-        for m, (grid, which) in enumerate(zip(grids, names, strict=True)):
-            episode, _ = world.on(grid).run(make(grid), m, astar_steps[m], None)
-            record = episode.to_json()
-            record.update(which)
-            record["astar_steps"] = astar_steps[m]
-            record["ratio"] = record["steps_over_oracle"]
-            episodes.append(record)
-        return {
-            "label": label,
-            "decides": decides,
-            **extra,
-            "summary": {**summarize(episodes), **episode_summary(episodes)},
-            "episodes": episodes,
-        }
+        return _navigated_row(world, grids, names, astar_steps, label, decides, make, extra)
 
-    table = []
-    for policy in policies:
-        for i, seed in enumerate(policy.config.seeds):
-            params = jax.tree.map(lambda x, i=i: x[i], policy.params)
-            label = f"{policy.label} (seed {seed})"
-            table.append(
-                row(
-                    label,
-                    "network",
-                    lambda grid, p=params, pol=policy, lab=label: LearnedNavigator(
-                        p, pol.config, lab
-                    ),
-                    {
-                        "run": str(policy.run_dir),
-                        "kind": policy.kind,
-                        "variant": policy.config.variant,
-                        "seed": seed,
-                        "observation": to_dict(policy.config.observation),
-                    },
-                )
-            )
+    table = [r for policy in policies for r in _network_rows(policy, row)]
     for name in REFERENCE_NAMES:
         decides = "oracle" if name == "oracle" else "planner" if name != "rule" else "rule"
         table.append(
@@ -403,6 +393,62 @@ def _sensing_evaluation(
         "policies": table,
         "seconds": round(time.perf_counter() - start, 3),
     }
+
+
+def _navigated_row(
+    world: Any,
+    grids: list[GridMap],
+    names: list[dict[str, Any]],
+    astar_steps: list[int],
+    label: str,
+    decides: str,
+    make: Any,
+    extra: dict[str, Any],
+) -> dict[str, Any]:
+    """One row of a sensing evaluation: the navigator ``make(grid)`` flies every map once
+    through ``world``'s sensor (map m draws noise seed m), its episodes in navigate's fields."""
+    from uavnav.navigate import episode_summary
+
+    episodes = []
+    for m, (grid, which) in enumerate(zip(grids, names, strict=True)):
+        episode, _ = world.on(grid).run(make(grid), m, astar_steps[m], None)
+        record = episode.to_json()
+        record.update(which)
+        record["astar_steps"] = astar_steps[m]
+        record["ratio"] = record["steps_over_oracle"]
+        episodes.append(record)
+    return {
+        "label": label,
+        "decides": decides,
+        **extra,
+        "summary": {**summarize(episodes), **episode_summary(episodes)},
+        "episodes": episodes,
+    }
+
+
+def _network_rows(policy: Policy, row: Any) -> list[dict[str, Any]]:
+    """A sensing run's rows of ``policy``: each seed's network flown by ``row``."""
+    from uavnav.learn.sensing import LearnedNavigator
+
+    rows = []
+    for i, seed in enumerate(policy.config.seeds):
+        params = jax.tree.map(lambda x, i=i: x[i], policy.params)
+        label = f"{policy.label} (seed {seed})"
+        rows.append(
+            row(
+                label,
+                "network",
+                lambda grid, p=params, pol=policy, lab=label: LearnedNavigator(p, pol.config, lab),
+                {
+                    "run": str(policy.run_dir),
+                    "kind": policy.kind,
+                    "variant": policy.config.variant,
+                    "seed": seed,
+                    "observation": to_dict(policy.config.observation),
+                },
+            )
+        )
+    return rows
 
 
 def write_evaluation(result: dict[str, Any], out: str | Path) -> tuple[Path, Path]:
