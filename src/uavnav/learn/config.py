@@ -148,35 +148,46 @@ class LearnerConfig:
     D* Lite's assumption, which the updates may then change)."""
 
     def __post_init__(self) -> None:
-        def bad(name: str, expected: str) -> ConfigError:
-            return ConfigError(f"learner.{name} must be {expected}, got {getattr(self, name)!r}")
+        self._check_finite()
+        self._check_training()
+        self._check_network()
 
-        for f in fields(self):  # NaN passes every range check below, so refuse it here
+    def _bad(self, name: str, expected: str) -> ConfigError:
+        """The error for field ``name``, which must be ``expected``."""
+        return ConfigError(f"learner.{name} must be {expected}, got {getattr(self, name)!r}")
+
+    def _check_finite(self) -> None:
+        """Refuse NaN and infinities: NaN passes every range check below."""
+        for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, float) and not math.isfinite(value):
-                raise bad(f.name, "a finite number")
+                raise self._bad(f.name, "a finite number")
+
+    def _check_training(self) -> None:
+        """The replay, schedule, optimiser and exploration settings: choices, ranges, and the
+        switches that need one another."""
         if self.replay not in ("none", "uniform", "prioritized"):
-            raise bad("replay", "none, uniform or prioritized")
+            raise self._bad("replay", "none, uniform or prioritized")
         if self.epsilon_unit not in ("episode", "step"):
-            raise bad("epsilon_unit", "episode or step")
+            raise self._bad("epsilon_unit", "episode or step")
         for name in ("batch_size", "buffer_size", "train_every", "target_update"):
             if getattr(self, name) < 1:
-                raise bad(name, "≥ 1")
+                raise self._bad(name, "≥ 1")
         if self.fourier_octaves < 1:
-            raise bad("fourier_octaves", "≥ 1")
+            raise self._bad("fourier_octaves", "≥ 1")
         if self.learning_starts < 0:
-            raise bad("learning_starts", "≥ 0")
+            raise self._bad("learning_starts", "≥ 0")
         if not self.hidden or any(h < 1 for h in self.hidden):
-            raise bad("hidden", "one or more positive layer widths")
+            raise self._bad("hidden", "one or more positive layer widths")
         if self.tiebreak_delta < 0:
-            raise bad("tiebreak_delta", "≥ 0")
+            raise self._bad("tiebreak_delta", "≥ 0")
         for name in ("per_alpha", "per_beta", "gamma"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise bad(name, "in [0, 1]")
+                raise self._bad(name, "in [0, 1]")
         if not 0.0 < self.average_rate <= 1.0:
-            raise bad("average_rate", "in (0, 1]")
+            raise self._bad("average_rate", "in (0, 1]")
         if not 0.0 < self.tau <= 1.0:
-            raise bad("tau", "in (0, 1]")
+            raise self._bad("tau", "in (0, 1]")
         for name in (
             "l2",
             "shaping_scale",
@@ -186,43 +197,48 @@ class LearnerConfig:
             "count_bonus_scale",
         ):
             if getattr(self, name) < 0:
-                raise bad(name, "≥ 0")
+                raise self._bad(name, "≥ 0")
         if self.per_eps <= 0:
-            raise bad("per_eps", "> 0")
+            raise self._bad("per_eps", "> 0")
         if self.learning_rate <= 0:
-            raise bad("learning_rate", "> 0")
+            raise self._bad("learning_rate", "> 0")
         if not 0.0 < self.final_lr_fraction <= 1.0:
-            raise bad("final_lr_fraction", "in (0, 1]")
+            raise self._bad("final_lr_fraction", "in (0, 1]")
         if not 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0:
             raise ConfigError(
                 "learner.epsilon_end ≤ learner.epsilon_start must both lie in [0, 1], got "
                 f"{self.epsilon_end} and {self.epsilon_start}"
             )
         if not 0.0 <= self.exploring_start_prob <= 1.0:
-            raise bad("exploring_start_prob", "in [0, 1]")
+            raise self._bad("exploring_start_prob", "in [0, 1]")
         if self.goal_emphasis and self.replay != "prioritized":
             raise ConfigError(
                 "learner.goal_emphasis raises PER priorities, so it needs "
                 f"learner.replay = prioritized, got learner.replay = {self.replay!r}"
             )
         if self.buffer_size % group_size(self.buffer_size):
-            raise bad("buffer_size", f"a multiple of {group_size(self.buffer_size)}, e.g. 16384")
+            raise self._bad(
+                "buffer_size", f"a multiple of {group_size(self.buffer_size)}, e.g. 16384"
+            )
         if self.replay != "none" and self.batch_size > self.buffer_size:
-            raise bad("batch_size", f"≤ buffer_size ({self.buffer_size})")
+            raise self._bad("batch_size", f"≤ buffer_size ({self.buffer_size})")
+
+    def _check_network(self) -> None:
+        """The network's choice and the planner's settings, and what the planner cannot use."""
         if self.network not in ("mlp", "planner"):
-            raise bad("network", "mlp or planner")
+            raise self._bad("network", "mlp or planner")
         if self.plan_iterations < 1:
-            raise bad("plan_iterations", "≥ 1")
+            raise self._bad("plan_iterations", "≥ 1")
         if self.plan_solver not in ("sweeps", "converged"):
-            raise bad("plan_solver", "sweeps or converged")
+            raise self._bad("plan_solver", "sweeps or converged")
         if self.plan_tolerance <= 0:
-            raise bad("plan_tolerance", "> 0")
+            raise self._bad("plan_tolerance", "> 0")
         if self.plan_kernel < 1 or self.plan_kernel % 2 == 0:
-            raise bad("plan_kernel", "an odd number ≥ 1")
+            raise self._bad("plan_kernel", "an odd number ≥ 1")
         if self.plan_init not in ("zeros", "mdp"):
-            raise bad("plan_init", "zeros or mdp")
+            raise self._bad("plan_init", "zeros or mdp")
         if self.plan_unknown not in ("everywhere", "next_move"):
-            raise bad("plan_unknown", "everywhere or next_move")
+            raise self._bad("plan_unknown", "everywhere or next_move")
         if self.network == "planner":
             for name, why in (
                 ("tau", "its value maps are recomputed at hard target copies (tau = 1)"),

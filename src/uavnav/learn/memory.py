@@ -31,7 +31,7 @@ import os
 from pathlib import Path
 
 from uavnav.errors import ConfigError
-from uavnav.learn.config import TrainConfig
+from uavnav.learn.config import LearnerConfig, TrainConfig
 from uavnav.learn.evaluate import FIELD_CHUNK
 from uavnav.learn.replay import _FIXED_WIDTH, block_size, group_size
 
@@ -172,72 +172,109 @@ def training_memory_bytes(
     (:data:`RUNTIME_BYTES`), and ``total``: the runtime, the maps and the state, plus the larger
     of the training loop's parts and the evaluation's.
     """
-    lcfg = config.learner
     seeds = len(config.seeds) if n_seeds is None else n_seeds
-    planner = lcfg.network == "planner"
-    n_params = parameter_count(obs_size, lcfg.hidden)
-    width = row_width(obs_size)
-    if lcfg.replay == "none":
-        replay = priorities = 0
-    else:
-        n = lcfg.buffer_size
-        replay = n * width * _WORD * seeds
-        tree = n + n // block_size(n) + n // group_size(n)
-        priorities = tree * _WORD * seeds
-    parameters = 4 * n_params * _WORD * seeds
-    metrics = config.episodes * _METRICS * _WORD * seeds
     cells = math.prod(grid_shape) if grid_shape is not None else 0
-    value_maps = seeds * n_maps * cells * _WORD if planner else 0
-    visits = seeds * n_maps * cells * _WORD if lcfg.count_bonus else 0
-    belief = seeds * cells * _BELIEF_BYTES if config.sensor.kind != "none" else 0
-    state = parameters + replay + priorities + metrics + value_maps + visits + belief
-    batch_size = lcfg.effective_batch
-    layers = sum(lcfg.hidden) + _ACTIONS
-    # gathered rows + unpacked fields; activations of the online forward and backward pass and
-    # of the target network's forward pass
-    batch = batch_size * (2 * width + 3 * layers) * _WORD * seeds
-    update = _UPDATE_COPIES * n_params * _WORD * seeds
-    step = 2 * obs_size * _WORD * seeds  # this step's observation and the next one's
-    planning = seeds * n_maps * cells * PLAN_BYTES_PER_CELL if planner else 0
-    maps = field = plan_q = eval_json = 0
-    if grid_shape is not None:
-        padded = 0
-        if config.observation.kind == "patch":
-            k = config.observation.patch_radius
-            padded = math.prod(s + 2 * k for s in grid_shape)
-        starts = _STARTS_BYTES * cells if lcfg.exploring_starts else 0
-        maps = n_maps * (_MAP_COPIES * cells + padded + starts + 6 * _WORD)
-        if generates_maps:  # a generalist draws its maps one after another
-            maps += GENERATION_BYTES_PER_CELL * cells
-        if evaluation:
-            chunk = min(cells, FIELD_CHUNK)
-            field = _FIELD_BYTES * cells + chunk * (obs_size + layers) * _WORD * 2
-            plan_q = seeds * cells * PLAN_Q_BYTES_PER_CELL if planner else 0
-            if config.sensor.kind == "none":
-                eval_json = seeds * cells * JSON_BYTES_PER_CELL
-    loop = state + update + batch + step + planning
+    held = _state_bytes(config, obs_size, seeds, n_maps, cells)
+    state = sum(held.values())
+    working = _loop_bytes(config, obs_size, seeds, n_maps, cells)
+    maps, field, plan_q, eval_json = _bank_and_evaluation_bytes(
+        config, obs_size, seeds, n_maps, grid_shape, evaluation, generates_maps
+    )
+    loop = state + sum(working.values())
     after = field + plan_q + eval_json
     total = RUNTIME_BYTES + maps + state + max(loop, after)
     return {
-        "parameters": parameters,
-        "replay": replay,
-        "priorities": priorities,
-        "metrics": metrics,
-        "value_maps": value_maps,
-        "visits": visits,
-        "belief": belief,
+        **held,
         "state": state,
         "loop_copy": state,
-        "update": update,
-        "batch": batch,
-        "step": step,
-        "planning": planning,
+        **working,
         "maps": maps,
         "evaluation": field + plan_q,
         "eval_json": eval_json,
         "runtime": RUNTIME_BYTES,
         "total": total,
     }
+
+
+def _layer_width(learner: LearnerConfig) -> int:
+    """Activations of one forward pass per input: every hidden unit and the Q-values."""
+    return sum(learner.hidden) + _ACTIONS
+
+
+def _state_bytes(
+    config: TrainConfig, obs_size: int, seeds: int, n_maps: int, cells: int
+) -> dict[str, int]:
+    """What the training state holds, by part: parameters (online, target, Adam's two
+    moments), replay rows and priority sums, metrics, value maps, visits and belief."""
+    lcfg = config.learner
+    if lcfg.replay == "none":
+        replay = priorities = 0
+    else:
+        n = lcfg.buffer_size
+        replay = n * row_width(obs_size) * _WORD * seeds
+        tree = n + n // block_size(n) + n // group_size(n)
+        priorities = tree * _WORD * seeds
+    return {
+        "parameters": 4 * parameter_count(obs_size, lcfg.hidden) * _WORD * seeds,
+        "replay": replay,
+        "priorities": priorities,
+        "metrics": config.episodes * _METRICS * _WORD * seeds,
+        "value_maps": seeds * n_maps * cells * _WORD if lcfg.network == "planner" else 0,
+        "visits": seeds * n_maps * cells * _WORD if lcfg.count_bonus else 0,
+        "belief": seeds * cells * _BELIEF_BYTES if config.sensor.kind != "none" else 0,
+    }
+
+
+def _loop_bytes(
+    config: TrainConfig, obs_size: int, seeds: int, n_maps: int, cells: int
+) -> dict[str, int]:
+    """What one loop iteration holds besides the state: an update's copies, a replayed batch,
+    a step's observations and (planner) a planning pass."""
+    lcfg = config.learner
+    # gathered rows + unpacked fields; activations of the online forward and backward pass and
+    # of the target network's forward pass
+    per_row = 2 * row_width(obs_size) + 3 * _layer_width(lcfg)
+    planner = lcfg.network == "planner"
+    return {
+        "update": _UPDATE_COPIES * parameter_count(obs_size, lcfg.hidden) * _WORD * seeds,
+        "batch": lcfg.effective_batch * per_row * _WORD * seeds,
+        "step": 2 * obs_size * _WORD * seeds,  # this step's observation and the next one's
+        "planning": seeds * n_maps * cells * PLAN_BYTES_PER_CELL if planner else 0,
+    }
+
+
+def _bank_and_evaluation_bytes(
+    config: TrainConfig,
+    obs_size: int,
+    seeds: int,
+    n_maps: int,
+    grid_shape: tuple[int, int, int] | None,
+    evaluation: bool,
+    generates_maps: bool,
+) -> tuple[int, int, int, int]:
+    """The map bank (host copies, padded copy, exploring starts' cells, a generalist's map
+    generation) and, with ``evaluation``, the greedy action field, the planner's Q of every
+    cell and eval.json's fields (all 0 without a ``grid_shape``)."""
+    if grid_shape is None:
+        return 0, 0, 0, 0
+    lcfg = config.learner
+    cells = math.prod(grid_shape)
+    padded = 0
+    if config.observation.kind == "patch":
+        k = config.observation.patch_radius
+        padded = math.prod(s + 2 * k for s in grid_shape)
+    starts = _STARTS_BYTES * cells if lcfg.exploring_starts else 0
+    maps = n_maps * (_MAP_COPIES * cells + padded + starts + 6 * _WORD)
+    if generates_maps:  # a generalist draws its maps one after another
+        maps += GENERATION_BYTES_PER_CELL * cells
+    field = plan_q = eval_json = 0
+    if evaluation:
+        chunk = min(cells, FIELD_CHUNK)
+        field = _FIELD_BYTES * cells + chunk * (obs_size + _layer_width(lcfg)) * _WORD * 2
+        plan_q = seeds * cells * PLAN_Q_BYTES_PER_CELL if lcfg.network == "planner" else 0
+        if config.sensor.kind == "none":
+            eval_json = seeds * cells * JSON_BYTES_PER_CELL
+    return maps, field, plan_q, eval_json
 
 
 def format_bytes(n: float) -> str:
@@ -284,7 +321,6 @@ def dominant_cause(
     prefix: str = "",
 ) -> str:
     """A sentence naming the setting behind the largest share of ``parts`` and what to change."""
-    lcfg = config.learner
     s = _seeds_text(n_seeds)
     maps = f"{n_maps} map" + ("" if n_maps == 1 else "s")
     shares = {
@@ -302,6 +338,18 @@ def dominant_cause(
     top = max(shares, key=shares.__getitem__)
     size = format_bytes(shares[top])
     grows = _map_sized(config, obs_size, prefix)
+    learner_setting = _learner_cause(top, config, obs_size, size, s, grows, prefix)
+    if learner_setting is not None:
+        return learner_setting
+    return _map_cause(top, config, parts, size, s, maps, grows, prefix)
+
+
+def _learner_cause(
+    top: str, config: TrainConfig, obs_size: int, size: str, s: str, grows: str, prefix: str
+) -> str | None:
+    """The sentence for a ``top`` share that a learner setting sets (network, replay, metrics,
+    batch), else None."""
+    lcfg = config.learner
     fewer = f"fewer seeds or a smaller {prefix}learner.hidden"
     if top == "network":
         hidden = list(lcfg.hidden)
@@ -325,6 +373,22 @@ def dominant_cause(
             f"activations and step observations ({s}){grows}; use a smaller "
             f"{prefix}learner.batch_size"
         )
+    return None
+
+
+def _map_cause(
+    top: str,
+    config: TrainConfig,
+    parts: dict[str, int],
+    size: str,
+    s: str,
+    maps: str,
+    grows: str,
+    prefix: str,
+) -> str:
+    """The sentence for a ``top`` share that grows with the maps (planner, visits, belief, the
+    bank, eval.json, the greedy evaluation)."""
+    lcfg = config.learner
     if top == "planner":
         return (
             f"{prefix}learner.network='planner' plans on every cell of every training map: "

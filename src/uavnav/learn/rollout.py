@@ -90,6 +90,121 @@ class _Carry(NamedTuple):
     """int32 (R, C, A) visit counts of this episode ((1, 1, 1) and unused without memory)."""
 
 
+class _Rollout(NamedTuple):
+    """What a compiled roll-out is built for: the arguments of :func:`_compiled_rollouts`."""
+
+    learner: LearnerConfig | None
+    observation: ObservationConfig
+    mdp: MDPConfig
+    visit_memory: bool
+    tables: bool
+
+
+def _choose(
+    kind: _Rollout,
+    q: jax.Array,
+    valid: jax.Array,
+    distance: jax.Array,
+    visits: jax.Array | None,
+    delta: jax.Array,
+) -> jax.Array:
+    """The greedy action: the argmax, or the tie-break (visits first with the memory)."""
+    # The rule alone (learner None) is the tie-break on zero Q-values with δ = ∞.
+    if kind.tables or (kind.learner is not None and not kind.learner.tiebreak):
+        return jnp.argmax(q).astype(jnp.int32)
+    return _tiebreak(q, valid, distance, visits, delta)
+
+
+def _q_here(
+    kind: _Rollout,
+    p: Any,
+    envp: core.EnvParams,
+    planned: jax.Array | None,
+    position: jax.Array,
+) -> jax.Array:
+    """Q (6,) at ``position``: from the planned (or given) Q-table, zeros for the rule alone,
+    else the network on the observation."""
+    if planned is not None:
+        return planned[position[0], position[1], position[2]]
+    if kind.learner is None:
+        return jnp.zeros(6, jnp.float32)
+    obs = observe(envp, position, kind.observation)
+    return q_values(p, obs, kind.learner.input_octaves)
+
+
+def _rollout_step(
+    kind: _Rollout,
+    p: Any,
+    bank: MapBank,
+    m: jax.Array,
+    envp: core.EnvParams,
+    planned: jax.Array | None,
+    delta: jax.Array,
+    c: _Carry,
+) -> tuple[_Carry, jax.Array]:
+    """One greedy step of an episode on map ``m`` (``envp``; frozen once it has ended), and the
+    cell it is in after."""
+    cells, valid = neighbours(bank, m, c.state.position)
+    distance = goal_distances(cells, bank.goal[m])
+    visits = None
+    if kind.visit_memory:
+        _, seen = core.in_grid(cells, bank.occupancy.shape[1:])
+        visits = c.visits[seen[:, 0], seen[:, 1], seen[:, 2]]
+    q = _q_here(kind, p, envp, planned, c.state.position)
+    action = _choose(kind, q, valid, distance, visits, delta)
+    agrees = action == rule_action(valid, distance, visits)
+    res = core.step(envp, c.state, action, kind.mdp)
+    live = ~c.done
+    new_state = jax.tree.map(lambda a, b: jnp.where(live, a, b), res.state, c.state)
+    pos = new_state.position
+    visits_after = c.visits
+    if kind.visit_memory:
+        visits_after = c.visits.at[pos[0], pos[1], pos[2]].add(live.astype(jnp.int32))
+    carry = _Carry(
+        state=new_state,
+        done=c.done | res.terminated,
+        # an episode terminates at the goal or at an obstacle (off grid: one too)
+        outcome=jnp.where(live & res.terminated, res.outcome, c.outcome),
+        steps=c.steps + live.astype(jnp.int32),
+        agreements=c.agreements + (live & agrees).astype(jnp.int32),
+        visits=visits_after,
+    )
+    return carry, pos
+
+
+def _episode(
+    kind: _Rollout, p: Any, bank: MapBank, m: jax.Array, delta: jax.Array
+) -> tuple[jax.Array, ...]:
+    """One greedy episode of network ``p`` on map ``m``: outcome, steps, path, agreements."""
+    envp = env_params(bank, m)
+    grid_shape = bank.occupancy.shape[1:]
+    planned = None
+    if kind.tables:
+        planned = p[m]
+    elif kind.learner is not None and kind.learner.network == "planner":
+        # one plan per map and seed
+        planned = q_map(p, envp.occupancy, envp.goal, plan_spec(kind.learner, kind.mdp))
+    start = envp.start.astype(jnp.int32)
+    visits0 = jnp.zeros(grid_shape if kind.visit_memory else (1, 1, 1), jnp.int32)
+    if kind.visit_memory:
+        visits0 = visits0.at[start[0], start[1], start[2]].set(1)
+    init = _Carry(
+        core.reset(envp),
+        jnp.bool_(False),
+        jnp.int32(core.OUTCOME_TIMEOUT),
+        jnp.int32(0),
+        jnp.int32(0),
+        visits0,
+    )
+
+    def body(c: _Carry, _: None) -> tuple[_Carry, jax.Array]:
+        return _rollout_step(kind, p, bank, m, envp, planned, delta, c)
+
+    last, positions = jax.lax.scan(body, init, None, kind.mdp.max_steps)
+    path = jnp.concatenate([start[None], positions], axis=0)
+    return last.outcome, last.steps, path, last.agreements
+
+
 @functools.lru_cache(maxsize=16)
 def _compiled_rollouts(
     learner: LearnerConfig | None,
@@ -102,82 +217,13 @@ def _compiled_rollouts(
     over params (leading axis) and maps. ``learner`` None: the rule alone (no network), or with
     ``tables`` the argmax of given Q-tables (params (S, M, R, C, A, 6)). Cached, so evaluating
     several policies or runs with one config compiles once."""
-
-    def choose(
-        q: jax.Array,
-        valid: jax.Array,
-        distance: jax.Array,
-        visits: jax.Array | None,
-        delta: jax.Array,
-    ) -> jax.Array:
-        # The rule alone (learner None) is the tie-break on zero Q-values with δ = ∞.
-        if tables or (learner is not None and not learner.tiebreak):
-            return jnp.argmax(q).astype(jnp.int32)
-        return _tiebreak(q, valid, distance, visits, delta)
-
-    def one(p: Any, bank: MapBank, m: jax.Array, delta: jax.Array) -> tuple[jax.Array, ...]:
-        envp = env_params(bank, m)
-        grid_shape = bank.occupancy.shape[1:]
-        planned = None
-        if tables:
-            planned = p[m]
-        elif learner is not None and learner.network == "planner":  # one plan per map and seed
-            planned = q_map(p, envp.occupancy, envp.goal, plan_spec(learner, mdp))
-
-        def body(c: _Carry, _: None) -> tuple[_Carry, jax.Array]:
-            cells, valid = neighbours(bank, m, c.state.position)
-            distance = goal_distances(cells, bank.goal[m])
-            visits = None
-            if visit_memory:
-                _, seen = core.in_grid(cells, grid_shape)
-                visits = c.visits[seen[:, 0], seen[:, 1], seen[:, 2]]
-            if planned is not None:
-                here = c.state.position
-                q = planned[here[0], here[1], here[2]]
-            elif learner is None:
-                q = jnp.zeros(6, jnp.float32)
-            else:
-                obs = observe(envp, c.state.position, observation)
-                q = q_values(p, obs, learner.input_octaves)
-            action = choose(q, valid, distance, visits, delta)
-            agrees = action == rule_action(valid, distance, visits)
-            res = core.step(envp, c.state, action, mdp)
-            live = ~c.done
-            new_state = jax.tree.map(lambda a, b: jnp.where(live, a, b), res.state, c.state)
-            pos = new_state.position
-            visits_after = c.visits
-            if visit_memory:
-                visits_after = c.visits.at[pos[0], pos[1], pos[2]].add(live.astype(jnp.int32))
-            carry = _Carry(
-                state=new_state,
-                done=c.done | res.terminated,
-                # an episode terminates at the goal or at an obstacle (off grid: one too)
-                outcome=jnp.where(live & res.terminated, res.outcome, c.outcome),
-                steps=c.steps + live.astype(jnp.int32),
-                agreements=c.agreements + (live & agrees).astype(jnp.int32),
-                visits=visits_after,
-            )
-            return carry, pos
-
-        start = envp.start.astype(jnp.int32)
-        visits0 = jnp.zeros(grid_shape if visit_memory else (1, 1, 1), jnp.int32)
-        if visit_memory:
-            visits0 = visits0.at[start[0], start[1], start[2]].set(1)
-        init = _Carry(
-            core.reset(envp),
-            jnp.bool_(False),
-            jnp.int32(core.OUTCOME_TIMEOUT),
-            jnp.int32(0),
-            jnp.int32(0),
-            visits0,
-        )
-        last, positions = jax.lax.scan(body, init, None, mdp.max_steps)
-        path = jnp.concatenate([start[None], positions], axis=0)
-        return last.outcome, last.steps, path, last.agreements
+    kind = _Rollout(learner, observation, mdp, visit_memory, tables)
 
     def run(params: Any, bank: MapBank, delta: jax.Array) -> tuple[jax.Array, ...]:
         maps = jnp.arange(bank.occupancy.shape[0])
-        return jax.vmap(lambda p: jax.vmap(lambda m: one(p, bank, m, delta))(maps))(params)
+        return jax.vmap(lambda p: jax.vmap(lambda m: _episode(kind, p, bank, m, delta))(maps))(
+            params
+        )
 
     return jax.jit(run)
 
