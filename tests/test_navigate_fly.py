@@ -150,5 +150,5 @@ def test_force_starts_a_flown_folder_over(tmp_path: Path) -> None:
     assert list(out.iterdir()) == []
     (out / "manifest.json").write_text(json.dumps({"kind": "navigate"}))
     (out / "notes.txt").write_text("mine")
-    with pytest.raises(RunFolderError, match="notes.txt"):
+    with pytest.raises(RunFolderError, match=r"notes\.txt"):
         clear_run_folder(out, "navigate")
