@@ -8,7 +8,7 @@ import typer
 
 from uavnav.cli import options
 from uavnav.config import load_config
-from uavnav.report import ReportConfig, build_report
+from uavnav.report.config import ReportConfig
 
 
 def report(
@@ -17,6 +17,8 @@ def report(
     overrides: list[str] = options.set_option("ReportConfig", "smoothing_window=50"),
 ) -> None:
     """Rebuild figures/, animation.gif, viewer.html, summary.json and report.md/.html."""
+    from uavnav.report.report import build_report  # matplotlib and SciPy: only when run
+
     settings = load_config(ReportConfig, config, overrides)
     path = build_report(run_dir, settings)
     typer.echo(f"report written: {path}")
