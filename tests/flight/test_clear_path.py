@@ -35,7 +35,7 @@ def test_the_defaults_fly_a_fine_grid_clear_of_the_boxes():
     cells = astar(grid).cells
     # The fewest-moves path hugs the inner corner: its centres are half a cell from the wall.
     assert obstacle_distance(grid, grid.to_metric(cells)).min() == pytest.approx(CELL / 2)
-    record = fly(grid, cells).record
+    record = fly(grid, cells).record.to_json()
     clearance = FlightConfig().clearance
     assert record["min_clearance_m"] >= clearance
     assert not record["below_clearance"] and not record["collision"]

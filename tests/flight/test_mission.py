@@ -64,7 +64,7 @@ def test_clear_waypoints_repairs_segments_that_graze_obstacles(paper):
 def test_fly_path_record_follows_the_run_folder_contract(paper):
     plan = astar(paper)
     flight = fly(paper, plan.cells, FlightConfig(), label="astar")
-    record = flight.record
+    record = flight.record.to_json()
     assert set(record) >= KEYS
     assert record["grid_path"] == plan.cells.tolist() and record["seed"] is None
     assert record["waypoints_cells"][0] == list(paper.start)
@@ -127,7 +127,7 @@ def test_monte_carlo_is_reproducible_and_counts_the_trials(paper):
     assert first["min_clearance_m"]["min"] == min(t["min_clearance_m"] for t in first["per_trial"])
     single = fly(paper, cells, from_dict(FlightConfig, {**_as_dict(config), "disturbance": {
         "gust": 1.0, "drag": True, "seed": 5}}))  # fmt: skip
-    assert single.record["rmse_m"] == pytest.approx(first["per_trial"][1]["rmse_m"], rel=1e-9)
+    assert single.record.rmse_m == pytest.approx(first["per_trial"][1]["rmse_m"], rel=1e-9)
     with pytest.raises(ConfigError, match="--trials"):
         monte_carlo(paper, cells, config, 0)
 
@@ -143,8 +143,8 @@ def test_tight_limits_slow_the_trajectory_and_name_the_bound(paper):
     limits = FlightLimits(max_tilt_deg=4.0, max_body_rate=10.0)
     config = FlightConfig(v_max=3.0, a_max=3.0, limits=limits)
     flight = fly(paper, astar(paper).cells, config)
-    assert flight.record["time_scale"] > 1.0
-    assert flight.record["active_limit"] == "tilt"
+    assert flight.record.time_scale > 1.0
+    assert flight.record.active_limit == "tilt"
     report = feasibility(flight.trajectory, OS4, limits)
     assert report.feasible and report.ratio > 0.95
 

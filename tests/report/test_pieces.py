@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from uavnav.maps import GridMap
+from uavnav.records.flight_file import FlightRecord
 from uavnav.report.animation import GRAVITY, frame_arms, thrust_axes
 from uavnav.report.learner_views import policy_cells
 from uavnav.report.markdown import to_html
-from uavnav.report.run_data import Flight
 from uavnav.report.style import EXTRA_COLORS, PALETTE, learner_color, learner_order
 from uavnav.report.voxels import exposed_faces, footprint_height, quad_mesh, unit_faces
 
@@ -35,8 +35,9 @@ def test_footprint_height_is_the_top_of_the_highest_obstacle():
     assert h[0, 1] == 0.5 and h[1, 1] == 1.0 and h[2, 2] == 0.0
 
 
-def _flight(t, pos) -> Flight:
-    return Flight(
+def _flight(t, pos) -> FlightRecord:
+    return FlightRecord(
+        label="test",
         seed=0,
         grid_path=pos,
         waypoints_cells=pos,
@@ -45,7 +46,6 @@ def _flight(t, pos) -> Flight:
         t=t,
         reference=pos,
         flown=pos,
-        record={},
     )
 
 

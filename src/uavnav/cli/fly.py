@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, get_args
 
@@ -12,6 +13,7 @@ from uavnav.config import load_config
 from uavnav.errors import ConfigError
 from uavnav.plan.config import PlannerName
 from uavnav.plan.navigators import REFERENCE_NAMES
+from uavnav.records.flight_file import FlightRecord
 from uavnav.records.navigate_file import NavigateFile, write_navigate
 from uavnav.run_folder import check_run_folder, open_run_folder
 
@@ -115,7 +117,8 @@ def _fly_jobs(
         # true map judges it too (true_map), and draws it
         flight = fly_one(seen, cells, settings, label=label, seed=seed)
         if seen is not grid:
-            flight.record["true_map"] = safety_numbers(grid, flight.result, settings.clearance)
+            true_map = safety_numbers(grid, flight.result, settings.clearance)
+            flight = flight._replace(record=replace(flight.record, true_map=true_map))
         flights.append(flight)
         name = f"{label}{'' if seed is None else f' seed {seed}'}"
         _echo_flight(name, flight.record)
@@ -126,16 +129,16 @@ def _fly_jobs(
     return flights, runs
 
 
-def _echo_flight(name: str, r: dict[str, Any]) -> None:
+def _echo_flight(name: str, r: FlightRecord) -> None:
     """One flight's line: time, length, tracking error, clearance and the limit it met."""
-    closest = "n/a" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.3f} m"
-    mark = " BELOW CLEARANCE" if r["below_clearance"] else ""
-    mark = " COLLISION" if r["collision"] else mark
+    closest = "n/a" if r.min_clearance_m is None else f"{r.min_clearance_m:.3f} m"
+    mark = " BELOW CLEARANCE" if r.below_clearance else ""
+    mark = " COLLISION" if r.collision else mark
     typer.echo(
-        f"{name}: {r['duration_s']:.2f} s, "
-        f"{r['flown_length_m']:.2f} m flown, RMSE {100 * r['rmse_m']:.3f} cm, "
-        f"max {100 * r['max_error_m']:.3f} cm, min clearance {closest} "
-        f"(configured {r['clearance_m']} m){mark}, active limit {r['active_limit']}"
+        f"{name}: {r.duration_s:.2f} s, "
+        f"{r.flown_length_m:.2f} m flown, RMSE {100 * r.rmse_m:.3f} cm, "
+        f"max {100 * r.max_error_m:.3f} cm, min clearance {closest} "
+        f"(configured {r.clearance_m} m){mark}, active limit {r.active_limit}"
     )
 
 

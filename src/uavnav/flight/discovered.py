@@ -29,6 +29,7 @@ from uavnav.flight.mission import (
 from uavnav.flight.receding_horizon import RecedingHorizon
 from uavnav.flight.simulate import FlightResult, flight_metrics, simulate
 from uavnav.maps.grid import GridMap
+from uavnav.records.flight_file import FlightRecord
 from uavnav.trajectory.safety import obstacle_distance
 from uavnav.trajectory.stitched import StitchedReference
 
@@ -87,7 +88,7 @@ def discovered_flight(
     planner: RecedingHorizon,
     config: FlightConfig,
     label: str,
-) -> dict[str, Any]:
+) -> FlightRecord:
     """Fly the reference ``planner`` kept during ``episode`` (navigate.json's record of it) and
     describe the flight in flight.json's format, judged on the TRUE ``grid``."""
     reference = planner.reference
@@ -101,39 +102,39 @@ def discovered_flight(
     end_cell = grid.to_cell(reference.flat(reference.duration).position)
     segments = planner.segments
     disturbance = config.disturbance
-    return {
-        "label": label,
-        "seed": episode["seed"],
-        "airframe": result.airframe.name,
-        "episode_outcome": episode["outcome"],
-        "reached_goal": bool(episode["success"] and tuple(end_cell) == tuple(grid.goal)),
-        "flown_to_cell": [int(v) for v in end_cell],
-        "grid_path": episode["path"],
-        "planned_length_m": round(float(np.sum(np.linalg.norm(np.diff(ref, axis=0), axis=1))), 6),
-        "flown_length_m": round(metrics["flown_length_m"], 6),
-        "duration_s": round(metrics["duration_s"], 6),
-        "rmse_m": metrics["rmse_m"],
-        "max_error_m": metrics["max_error_m"],
+    return FlightRecord(
+        label=label,
+        seed=episode["seed"],
+        airframe=result.airframe.name,
+        episode_outcome=episode["outcome"],
+        reached_goal=bool(episode["success"] and tuple(end_cell) == tuple(grid.goal)),
+        flown_to_cell=[int(v) for v in end_cell],
+        grid_path=np.asarray(episode["path"]),
+        planned_length_m=round(float(np.sum(np.linalg.norm(np.diff(ref, axis=0), axis=1))), 6),
+        flown_length_m=round(metrics["flown_length_m"], 6),
+        duration_s=round(metrics["duration_s"], 6),
+        rmse_m=metrics["rmse_m"],
+        max_error_m=metrics["max_error_m"],
         **safety_numbers(grid, result, config.clearance),
-        "collisions": collisions(grid, result),
-        "replans": len(segments) - 1,
-        "replans_refused": len(planner.refused),
-        "refusals": planner.refused,
-        "entered_unknown": planner.entered_unknown,
-        "replan_jumps": replan_jumps(reference),
-        "disturbance": None
+        collisions=collisions(grid, result),
+        replans=len(segments) - 1,
+        replans_refused=len(planner.refused),
+        refusals=planner.refused,
+        entered_unknown=planner.entered_unknown,
+        replan_jumps=replan_jumps(reference),
+        disturbance=None
         if not disturbance.active
         else {"seed": disturbance.seed, **changed_disturbance(disturbance)},
-        "snap_cost": float(np.sum(snap[:-1] ** 2) * config.dt),
-        "peak_thrust_n": round(metrics["peak_thrust_n"], 6),
-        "peak_tilt_deg": round(metrics["peak_tilt_deg"], 6),
-        "time_scale": round(max(s.time_scale for s in segments), 6),
-        "clearance_insertions": int(sum(s.insertions for s in segments)),
-        "segments": [s.to_json() for s in segments],
-        "t": np.round(t, 6).tolist(),
-        "reference": np.round(ref, 6).tolist(),
-        "flown": np.round(flown, 6).tolist(),
-    }
+        snap_cost=float(np.sum(snap[:-1] ** 2) * config.dt),
+        peak_thrust_n=round(metrics["peak_thrust_n"], 6),
+        peak_tilt_deg=round(metrics["peak_tilt_deg"], 6),
+        time_scale=round(max(s.time_scale for s in segments), 6),
+        clearance_insertions=int(sum(s.insertions for s in segments)),
+        segments=[s.to_json() for s in segments],
+        t=np.round(t, 6),
+        reference=np.round(ref, 6),
+        flown=np.round(flown, 6),
+    )
 
 
 def discovered_trials(

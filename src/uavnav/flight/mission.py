@@ -30,6 +30,7 @@ from uavnav.flight.simulate import FlightResult, flight_metrics, simulate, simul
 from uavnav.maps.geo_origin import GeoOrigin
 from uavnav.maps.grid import GridMap
 from uavnav.plan.waypoints import as_cells, path_length
+from uavnav.records.flight_file import FlightRecord
 from uavnav.trajectory.min_snap import MinSnapTrajectory, YawMode
 from uavnav.trajectory.safety import (
     StretchResult,
@@ -105,7 +106,7 @@ class FlightConfig:
 class Flight(NamedTuple):
     """One flown path: its flight.json record, the trajectory it tracked and the raw flight."""
 
-    record: dict[str, Any]
+    record: FlightRecord
     trajectory: MinSnapTrajectory
     result: FlightResult
 
@@ -220,44 +221,44 @@ def _record(
     config: FlightConfig,
     label: str,
     seed: int | None,
-) -> dict[str, Any]:
+) -> FlightRecord:
     metrics = flight_metrics(result, grid.cell_size)
     t, reference = resample(result.times, result.reference, RECORD_RATE_HZ)
     _, flown = resample(result.times, np.asarray(result.states.position), RECORD_RATE_HZ)
     stretched = planned.stretched
     active = stretched.active_bound if stretched.factor > 1.0 else None
     disturbance = config.disturbance
-    return {
-        "label": label,
-        "seed": seed,
-        "airframe": result.airframe.name,
-        "grid_path": planned.path.tolist(),
-        "waypoints_cells": planned.waypoints_cells.tolist(),
-        "waypoints_m": np.round(planned.waypoints_m, 6).tolist(),
-        "planned_length_cells": round(path_length(planned.waypoints_cells), 6),
-        "planned_length_m": round(path_length(planned.waypoints_m), 6),
-        "flown_length_m": round(metrics["flown_length_m"], 6),
-        "duration_s": round(metrics["duration_s"], 6),
-        "rmse_m": metrics["rmse_m"],
-        "max_error_m": metrics["max_error_m"],
+    return FlightRecord(
+        label=label,
+        seed=seed,
+        airframe=result.airframe.name,
+        grid_path=planned.path,
+        waypoints_cells=planned.waypoints_cells,
+        waypoints_m=np.round(planned.waypoints_m, 6),
+        planned_length_cells=round(path_length(planned.waypoints_cells), 6),
+        planned_length_m=round(path_length(planned.waypoints_m), 6),
+        flown_length_m=round(metrics["flown_length_m"], 6),
+        duration_s=round(metrics["duration_s"], 6),
+        rmse_m=metrics["rmse_m"],
+        max_error_m=metrics["max_error_m"],
         **safety_numbers(grid, result, config.clearance),
-        "disturbance": None
+        disturbance=None
         if not disturbance.active
         else {"seed": disturbance.seed, **changed_disturbance(disturbance)},
-        "snap_cost": float(planned.trajectory.snap_cost()),
-        "peak_thrust_n": round(metrics["peak_thrust_n"], 6),
-        "peak_tilt_deg": round(metrics["peak_tilt_deg"], 6),
-        "reference_peak_body_rate": round(planned.feasibility.peak_body_rate, 6),
-        "reference_peak_rotor_thrust_fraction": round(
+        snap_cost=float(planned.trajectory.snap_cost()),
+        peak_thrust_n=round(metrics["peak_thrust_n"], 6),
+        peak_tilt_deg=round(metrics["peak_tilt_deg"], 6),
+        reference_peak_body_rate=round(planned.feasibility.peak_body_rate, 6),
+        reference_peak_rotor_thrust_fraction=round(
             planned.feasibility.peak_rotor_thrust_fraction, 6
         ),
-        "time_scale": round(stretched.factor, 6),
-        "clearance_insertions": planned.insertions,
-        "active_limit": active or _timing_limit(planned.waypoints_m, config),
-        "t": np.round(t, 6).tolist(),
-        "reference": np.round(reference, 6).tolist(),
-        "flown": np.round(flown, 6).tolist(),
-    }
+        time_scale=round(stretched.factor, 6),
+        clearance_insertions=planned.insertions,
+        active_limit=active or _timing_limit(planned.waypoints_m, config),
+        t=np.round(t, 6),
+        reference=np.round(reference, 6),
+        flown=np.round(flown, 6),
+    )
 
 
 def changed_disturbance(disturbance: DisturbanceConfig) -> dict[str, Any]:
@@ -391,6 +392,6 @@ def fly_path(
     config: FlightConfig | None = None,
     label: str = "path",
     seed: int | None = None,
-) -> dict[str, Any]:
+) -> FlightRecord:
     """The ``flight.json`` record of flying the grid path ``cells`` (see :func:`fly`)."""
     return fly(grid, cells, config, label, seed).record

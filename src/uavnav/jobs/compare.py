@@ -23,7 +23,6 @@ from uavnav.config.convert import coerce_fields, from_dict, to_dict
 from uavnav.config.describe import field_default
 from uavnav.errors import ConfigError
 from uavnav.flight.mission import FlightConfig
-from uavnav.io import write_json
 from uavnav.learn.config import (
     ABLATIONS,
     COMPARED_VARIANTS,
@@ -37,6 +36,7 @@ from uavnav.mdp.core import MDPConfig
 from uavnav.mdp.observations import ObservationConfig
 from uavnav.mdp.sensor import SensorConfig
 from uavnav.records.eval_file import EvalFile, read_eval
+from uavnav.records.flight_file import FlightRecord, write_compare_flights
 from uavnav.records.references_file import (
     MdpPlanningReference,
     PlannerReference,
@@ -281,7 +281,7 @@ def references_gamma(config: CompareConfig) -> float:
     return config.train_config(name).learner.gamma
 
 
-def fly_learner(grid: GridMap, evaluation: EvalFile, flight: FlightConfig) -> list[dict]:
+def fly_learner(grid: GridMap, evaluation: EvalFile, flight: FlightConfig) -> list[FlightRecord]:
     """flight.json records of every seed whose greedy rollout reached the goal."""
     from uavnav.flight.mission import fly_path
 
@@ -463,7 +463,9 @@ def _train_and_fly(
             evaluation = train_learner(
                 grid, config.train_config(variant), folder, progress=progress
             )
-        write_json(out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight))
+        write_compare_flights(
+            out / "flight" / f"{variant}.json", fly_learner(grid, evaluation, config.flight)
+        )
 
 
 def _evaluate_generalist(generalist: str | Path, config: CompareConfig, out: Path) -> None:

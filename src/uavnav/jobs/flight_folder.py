@@ -23,6 +23,7 @@ from uavnav.io import write_text
 from uavnav.maps.grid import GridMap
 from uavnav.plan.waypoints import as_cells
 from uavnav.records.eval_file import read_eval
+from uavnav.records.flight_file import FlightRecord, write_fly_flights
 
 
 def paths_from_eval(grid: GridMap, eval_path: str | Path) -> list[tuple[str, int, np.ndarray]]:
@@ -55,9 +56,9 @@ def paths_from_eval(grid: GridMap, eval_path: str | Path) -> list[tuple[str, int
     return found
 
 
-def _stem(record: dict[str, Any]) -> str:
-    label = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in str(record["label"]))
-    return label if record.get("seed") is None else f"{label}_seed{record['seed']}"
+def _stem(record: FlightRecord) -> str:
+    label = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in str(record.label))
+    return label if record.seed is None else f"{label}_seed{record.seed}"
 
 
 def write_exports(flight: Flight, folder: str | Path, config: FlightConfig) -> list[Path]:
@@ -88,9 +89,8 @@ def write_flight_folder(
     from uavnav.report.flight_figures import flight_figures, monte_carlo_figure
 
     folder = Path(folder)
-    records = [f.record for f in flights]
-    path = write_text(folder / "flight.json", json.dumps(records) + "\n")
-    flight_figures(grid, records, folder)
+    path = write_fly_flights(folder / "flight.json", [f.record for f in flights])
+    flight_figures(grid, [f.record.to_json() for f in flights], folder)
     for flight in flights:
         write_exports(flight, folder / "exports", config)
     if monte_carlo_runs:

@@ -46,6 +46,7 @@ from uavnav.mdp.belief_growth import BeliefGrowth, GrowthRecorder, belief_file, 
 from uavnav.mdp.sensor import HEADINGS, Sensor, SensorConfig
 from uavnav.plan.astar import astar
 from uavnav.plan.navigators import Decision, Navigator, View
+from uavnav.records.flight_file import write_flight
 from uavnav.records.navigate_file import (
     DecisionTimes,
     NavigateEpisode,
@@ -399,17 +400,17 @@ def _fly_episode(
         return {"flown": False, "why": "the episode never moved"}
     label = f"{record['outcome']} episode, seed {seed}"
     flight = discovered_flight(grid, record, planner, cfg.flight, label)
-    write_json(out / f"flight_seed{seed}.json", flight)
+    write_flight(out / f"flight_seed{seed}.json", flight)
     note: dict[str, Any] = {
         "flown": True,
         "file": f"flight_seed{seed}.json",
-        "reached_goal": flight["reached_goal"],
-        "duration_s": flight["duration_s"],
-        "replans": flight["replans"],
-        "replans_refused": flight["replans_refused"],
-        "collisions": flight["collisions"],
-        "min_clearance_m": flight["min_clearance_m"],
-        "rmse_m": flight["rmse_m"],
+        "reached_goal": flight.reached_goal,
+        "duration_s": flight.duration_s,
+        "replans": flight.replans,
+        "replans_refused": flight.replans_refused,
+        "collisions": flight.collisions,
+        "min_clearance_m": flight.min_clearance_m,
+        "rmse_m": flight.rmse_m,
     }
     if trials:
         mc = discovered_trials(grid, record, planner, cfg.flight, trials, label)

@@ -22,8 +22,9 @@ import numpy as np
 from PIL import Image
 
 from uavnav.io import atomic_path
+from uavnav.records.flight_file import FlightRecord
 from uavnav.report.config import ReportConfig
-from uavnav.report.run_data import Flight, RunData
+from uavnav.report.run_data import RunData
 from uavnav.report.scene_3d import draw_obstacles_3d, draw_start_goal_3d, setup_axes_3d
 from uavnav.report.style import ANIMATION_DPI, FIGSIZE, learner_color
 
@@ -33,7 +34,7 @@ GRAVITY = 9.81  # m/s²
 ANIMATION_FACES = 6_000
 
 
-def thrust_axes(flight: Flight) -> np.ndarray:
+def thrust_axes(flight: FlightRecord) -> np.ndarray:
     """(n, 3) unit thrust axis at each sample: (a + g e_z)/|·|, a from finite differences."""
     t, p = flight.t, flight.flown
     if len(t) < 3:
@@ -56,7 +57,7 @@ def frame_arms(position: np.ndarray, b3: np.ndarray, arm: float) -> np.ndarray:
     )
 
 
-def _sample(flight: Flight, values: np.ndarray, times: np.ndarray) -> np.ndarray:
+def _sample(flight: FlightRecord, values: np.ndarray, times: np.ndarray) -> np.ndarray:
     """``values`` (n, 3) at ``times``, held at the last sample after landing."""
     return np.stack([np.interp(times, flight.t, values[:, k]) for k in range(3)], axis=1)
 

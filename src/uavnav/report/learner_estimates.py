@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from uavnav.records.flight_file import FlightRecord
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
-from uavnav.report.run_data import Flight, LearnerRun, RunData
+from uavnav.report.run_data import LearnerRun, RunData
 
 DEFINITIONS: dict[str, str] = {
     "episodes_to_full_success": "episodes trained until the last W episodes (W = window) all "
@@ -47,7 +48,7 @@ DEFINITIONS: dict[str, str] = {
 _HIGHER_IS_BETTER = {"final_return": True, "flown_length_cells": False}
 
 
-def flown_length_cells(flight: Flight, cell_size: tuple[float, float, float]) -> float:
+def flown_length_cells(flight: FlightRecord, cell_size: tuple[float, float, float]) -> float:
     """Length of the flown polyline in grid units (per-axis division by the cell size)."""
     pts = flight.flown / np.asarray(cell_size)
     return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
@@ -120,21 +121,20 @@ def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -
     return out
 
 
-def flight_safety(flights: list[Flight]) -> list[dict[str, Any]]:
+def flight_safety(flights: list[FlightRecord]) -> list[dict[str, Any]]:
     """Per flown seed: RMSE, max error, min clearance, the configured clearance and the marks
     (None where a flight record predates the field)."""
     out = []
     for f in flights:
-        rec = f.record
         out.append(
             {
                 "seed": f.seed,
                 "rmse_m": f.rmse_m,
-                "max_error_m": rec.get("max_error_m"),
-                "min_clearance_m": rec.get("min_clearance_m"),
-                "clearance_m": rec.get("clearance_m"),
-                "below_clearance": rec.get("below_clearance"),
-                "collision": rec.get("collision"),
+                "max_error_m": f.max_error_m,
+                "min_clearance_m": f.min_clearance_m,
+                "clearance_m": f.clearance_m,
+                "below_clearance": f.below_clearance,
+                "collision": f.collision,
             }
         )
     return out

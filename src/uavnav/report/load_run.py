@@ -17,10 +17,10 @@ from typing import Any, TypeVar
 from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
 from uavnav.records.eval_file import read_eval
+from uavnav.records.flight_file import read_flights
+from uavnav.records.json_file import read_json
 from uavnav.records.references_file import read_references
 from uavnav.report.read_files import (
-    read_flights,
-    read_json,
     read_learner_config,
     read_metrics,
     read_run_yaml,

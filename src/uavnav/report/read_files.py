@@ -1,8 +1,9 @@
 """Parse each file of a compare run folder (docs/run-folder.md) into its typed records.
 
-One reader per file: ``metrics.csv``, a learner's ``config.yaml`` and ``flight/<variant>.json``
-(``eval.json``, ``references.json`` and ``navigate/NAME.json`` are read by their modules of
-:mod:`uavnav.records`: ``eval_file``, ``references_file``, ``navigate_file``). Each checks what
+One reader per file: ``metrics.csv`` and a learner's ``config.yaml`` (``eval.json``,
+``references.json``, ``flight/<variant>.json`` and ``navigate/NAME.json`` are read by their
+modules of :mod:`uavnav.records`: ``eval_file``, ``references_file``, ``flight_file``,
+``navigate_file``). Each checks what
 it reads and refuses a missing or malformed file with a :class:`~uavnav.errors.RunFolderError`
 naming the file and what was expected, so no figure is drawn from a broken record. Which files a
 folder must hold is :mod:`uavnav.report.load_run`'s.
@@ -20,23 +21,10 @@ import yaml
 
 from uavnav.errors import RunFolderError
 from uavnav.learn.config import TrainConfig
-from uavnav.records.json_file import cells_array as _cells
-from uavnav.records.json_file import read_json, require_file
+from uavnav.records.json_file import require_file
 from uavnav.records.navigate_file import NavigateFile, read_navigate
-from uavnav.report.run_data import CURVES, Flight, SeedMetrics
+from uavnav.report.run_data import CURVES, SeedMetrics
 from uavnav.run_folder import METRIC_COLUMNS
-
-_FLIGHT_KEYS = (
-    "label",
-    "seed",
-    "grid_path",
-    "waypoints_cells",
-    "planned_length_cells",
-    "rmse_m",
-    "t",
-    "reference",
-    "flown",
-)
 
 
 def read_run_yaml(path: Path, what: str) -> tuple[dict[str, Any], str]:
@@ -133,41 +121,6 @@ def _read_metric_rows(path: Path, variant: str) -> dict[int, list[dict[str, str]
                     f"{path} line {line}: seed {row['seed']!r} is not an integer"
                 ) from None
     return rows
-
-
-def read_flights(path: Path) -> list[Flight]:
-    """Parse a ``flight.json`` list of flown paths."""
-    data = read_json(path, "flight records")
-    if not isinstance(data, list):
-        raise RunFolderError(f"{path} must hold a list of flight records")
-    out = []
-    for i, rec in enumerate(data):
-        where = f"{path} [{i}]"
-        lacking = [k for k in _FLIGHT_KEYS if k not in rec]
-        if lacking:
-            raise RunFolderError(f"{where} lacks key(s) {lacking}")
-        t = np.asarray(rec["t"], dtype=float)
-        ref = _cells(rec["reference"], f"{where}.reference")
-        flown = _cells(rec["flown"], f"{where}.flown")
-        if not (len(t) == len(ref) == len(flown)):
-            raise RunFolderError(
-                f"{where}: t, reference and flown must have one entry per sample, got "
-                f"{len(t)}, {len(ref)}, {len(flown)}"
-            )
-        out.append(
-            Flight(
-                seed=int(rec["seed"]),
-                grid_path=_cells(rec["grid_path"], f"{where}.grid_path"),
-                waypoints_cells=_cells(rec["waypoints_cells"], f"{where}.waypoints_cells"),
-                planned_length_cells=float(rec["planned_length_cells"]),
-                rmse_m=float(rec["rmse_m"]),
-                t=t,
-                reference=ref,
-                flown=flown,
-                record=rec,
-            )
-        )
-    return out
 
 
 def read_learner_config(path: Path) -> TrainConfig:

@@ -12,6 +12,7 @@ from typing import Any
 
 from uavnav.errors import RunFolderError
 from uavnav.io import write_text
+from uavnav.records.json_file import read_json
 from uavnav.report.animation import write_animation
 from uavnav.report.belief_viewer import write_unknown_viewer
 from uavnav.report.config import ReportConfig
@@ -19,7 +20,6 @@ from uavnav.report.figures import write_figures
 from uavnav.report.learner_estimates import DEFINITIONS
 from uavnav.report.load_run import RESUME_HINT, load_run
 from uavnav.report.markdown import to_html
-from uavnav.report.read_files import read_json
 from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.summary import summarize_run

@@ -5,7 +5,8 @@ animation and the summary depend only on what a run holds, not on how its files 
 (:mod:`uavnav.records` and :mod:`uavnav.report.read_files` parse each file,
 :mod:`uavnav.report.load_run` the folder). A seed's greedy roll-out is ``eval.json``'s own
 record (:class:`~uavnav.records.eval_file.GreedyEval`), a reference ``references.json``'s
-(:mod:`uavnav.records.references_file`).
+(:mod:`uavnav.records.references_file`), a flown path ``flight/<variant>.json``'s
+(:class:`~uavnav.records.flight_file.FlightRecord`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from uavnav.learn.config import TrainConfig
 from uavnav.maps import GridMap
 from uavnav.records.eval_file import GreedyEval, LearningVsRule
+from uavnav.records.flight_file import FlightRecord
 from uavnav.records.navigate_file import NavigateFile
 from uavnav.records.references_file import (
     MdpPlanningReference,
@@ -47,29 +49,13 @@ class SeedMetrics:
 
 
 @dataclass(frozen=True)
-class Flight:
-    """One flown path from ``flight/<variant>.json``; positions in metres, times in seconds."""
-
-    seed: int
-    grid_path: np.ndarray
-    waypoints_cells: np.ndarray
-    planned_length_cells: float
-    rmse_m: float
-    t: np.ndarray
-    reference: np.ndarray
-    flown: np.ndarray
-    record: dict[str, Any]
-    """The record as read (every other documented field)."""
-
-
-@dataclass(frozen=True)
 class LearnerRun:
     """Everything one learner left in the run folder."""
 
     name: str
     metrics: dict[int, SeedMetrics]
     evals: dict[int, GreedyEval]
-    flights: list[Flight]
+    flights: list[FlightRecord]
     learning_vs_rule: LearningVsRule | None = None
     """``eval.json``'s ``learning_vs_rule`` for a tie-break learner (rule agreement, the network
     alone at δ = 0, the δ probe); None for other learners and runs written before it existed."""
@@ -89,7 +75,7 @@ class LearnerRun:
         ok = sorted(s for s, e in self.evals.items() if e.success)
         return ok[0] if ok else sorted(self.evals)[0]
 
-    def flight(self, seed: int) -> Flight | None:
+    def flight(self, seed: int) -> FlightRecord | None:
         """The seed's flight; None when its greedy path never reached the goal (nothing flown)."""
         return next((f for f in self.flights if f.seed == seed), None)
 
