@@ -54,6 +54,27 @@ def pytest_unconfigure() -> None:
         shutil.rmtree(_OWN_DIR, ignore_errors=True)
 
 
+#: The files that take longest (Ray sweeps, whole compare runs, fuzzing, big maps), collected
+#: first: with ``--dist loadfile`` on two workers a file starts only when a worker is free, so a
+#: long file started last would leave the other worker idle while it runs.
+LONGEST_FIRST = (
+    "tests/test_sweep.py",
+    "tests/e2e/",
+    "tests/maps/test_fuzz.py",
+    "tests/learn/test_memory_at_scale.py",
+)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    def rank(item) -> int:
+        return next(
+            (i for i, start in enumerate(LONGEST_FIRST) if item.nodeid.startswith(start)),
+            len(LONGEST_FIRST),
+        )
+
+    items.sort(key=rank)  # stable: within a rank, the collection's order
+
+
 #: What installs a module a test imports only when present.
 INSTALLS = {
     "plyfile": "pip install -e '.[maps]'",
