@@ -18,7 +18,7 @@ from uavnav.errors import MapError, RunFolderError
 from uavnav.maps import GridMap
 from uavnav.records.eval_file import read_eval
 from uavnav.records.flight_file import read_flights
-from uavnav.records.json_file import read_json
+from uavnav.records.json_file import parse_whole, read_json
 from uavnav.records.references_file import read_references
 from uavnav.report.read_files import (
     read_learner_config,
@@ -87,16 +87,9 @@ def expected_learners(manifest: dict[str, Any], train: Path) -> list[str]:
 
 
 def _whole(path: Path, read: Callable[..., T], *args: Any) -> T:
-    """``read(path, *args)``, with any shape a record should not have (a number where a list
-    belongs, a missing key deeper down) refused as a RunFolderError naming the file."""
-    try:
-        return read(path, *args)
-    except RunFolderError:
-        raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-        raise RunFolderError(
-            f"{path} is truncated or corrupt (see docs/run-folder.md): {exc!r}"
-        ) from exc
+    """``read(path, *args)``, a malformed shape refused naming the file (see
+    :func:`uavnav.records.json_file.parse_whole`)."""
+    return parse_whole(path, lambda: read(path, *args))
 
 
 def load_run(run_dir: str | Path) -> RunData:
