@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import plotly.graph_objects as go
 import plotly.io as pio
+from scipy import ndimage
 
 from uavnav.io import write_text
 from uavnav.maps import GridMap
@@ -94,16 +95,9 @@ class Detail:
 
 def _shell(free: np.ndarray) -> np.ndarray:
     """bool like ``free`` (3D): free cells with a face neighbour that is not free (off the grid
-    does not count)."""
-    inner = free.copy()
-    for axis in range(3):
-        for shift in (1, -1):
-            neighbour = np.roll(free, shift, axis=axis)
-            edge = [slice(None)] * 3
-            edge[axis] = 0 if shift == 1 else -1
-            neighbour[tuple(edge)] = True
-            inner &= neighbour
-    return free & ~inner
+    does not count): what an erosion by the 6-neighbourhood removes."""
+    structure = ndimage.generate_binary_structure(3, 1)
+    return free & ~ndimage.binary_erosion(free, structure, border_value=1)
 
 
 def _drawn(states: np.ndarray, shape: tuple[int, int, int], shell: bool) -> tuple[np.ndarray, ...]:
