@@ -13,6 +13,7 @@ from PIL import Image
 
 from uavnav.cli import app
 from uavnav.maps.grid import GridMap
+from uavnav.records.summary_file import read_summary
 
 #: Trains or runs whole commands: `make test-slow` (and .ci/run) runs these.
 pytestmark = pytest.mark.slow
@@ -100,20 +101,20 @@ def _metrics(path: Path) -> dict[int, dict[str, np.ndarray]]:
 
 
 def test_report_numbers_match_the_raw_files(run_dir: Path) -> None:
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir / "summary.json")
     refs = json.loads((run_dir / "references.json").read_text())
     for v in VARIANTS:
-        entry = summary["learners"][v]
+        entry = summary.learners[v]
         window = min(100, 60)
         metrics = _metrics(run_dir / "train" / v / "metrics.csv")
         evaluation = json.loads((run_dir / "train" / v / "eval.json").read_text())
         expected_rate = [metrics[s]["success"][-window:].mean() for s in sorted(metrics)]
-        np.testing.assert_allclose(entry["final_success_rate"]["values"], expected_rate)
+        np.testing.assert_allclose(entry.final_success_rate.values, expected_rate)
         expected_return = [metrics[s]["reward"][-window:].mean() for s in sorted(metrics)]
-        np.testing.assert_allclose(entry["final_return"]["values"], expected_return, rtol=1e-6)
+        np.testing.assert_allclose(entry.final_return.values, expected_return, rtol=1e-6)
         greedy = [float(e["success"]) for e in evaluation["seeds"]]
-        np.testing.assert_allclose(entry["greedy_success"]["values"], greedy)
-        assert entry["astar_steps"] == refs["astar"]["steps"] == evaluation["astar_steps"]
+        np.testing.assert_allclose(entry.greedy_success.values, greedy)
+        assert entry.astar_steps == refs["astar"]["steps"] == evaluation["astar_steps"]
         flights = json.loads((run_dir / "flight" / f"{v}.json").read_text())
         assert len(flights) == sum(e["success"] for e in evaluation["seeds"])
         for f in flights:
@@ -164,8 +165,8 @@ def test_learning_vs_rule_agrees_with_the_seeds_own_rollouts(run_dir: Path) -> N
         assert rule["outcome"] == ("goal" if rule["success"] else "timeout")
         if rule["success"]:
             assert rule["cells"][0] == [0, 2, 0] and rule["cells"][-1] == [4, 2, 0]
-    summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["references"]["rule"]["steps"] == refs["rule"]["steps"]
+    rule = read_summary(run_dir / "summary.json").references.rule
+    assert rule is not None and rule.steps == refs["rule"]["steps"]
     assert "Learned or rule?" in (run_dir / "report.md").read_text()
 
 
@@ -180,14 +181,16 @@ def test_the_saved_config_repeats_the_learners_and_each_has_its_card(run_dir: Pa
     from uavnav.learn.policy import read_run_config
 
     again = load_config(CompareConfig, run_dir / "config.yaml")
-    summary = json.loads((run_dir / "summary.json").read_text())
+    raw = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir / "summary.json")
     for v in VARIANTS:
         trained = read_run_config(run_dir / "train" / v / "config.yaml", TrainConfig)
         assert again.train_config(v) == trained, v
-        card = learner_card(trained, (5, 5, 3)).to_json()
-        assert summary["learners"][v]["card"] == card, v
-    assert summary["learners"]["proposed-plus"]["card"]["learned_parameters"] == 9
-    refs = summary["references"]
-    assert (
-        refs["mdp_planning"]["success"] and refs["mdp_planning"]["steps"] == refs["astar"]["steps"]
-    )
+        card = learner_card(trained, (5, 5, 3))
+        assert summary.learners[v].card == card, v
+        assert raw["learners"][v]["card"] == card.to_json(), v
+    plus = summary.learners["proposed-plus"].card
+    assert plus is not None and plus.learned_parameters == 9
+    refs = summary.references
+    assert refs.mdp_planning is not None
+    assert refs.mdp_planning.success and refs.mdp_planning.steps == refs.astar.steps

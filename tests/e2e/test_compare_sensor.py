@@ -17,6 +17,7 @@ from uavnav.cli import app
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.belief import BeliefConfig
 from uavnav.mdp.belief_growth import read_belief
+from uavnav.records.summary_file import read_summary
 
 SENSE = ["--set", "sensor.kind=lidar", "--set", "observation.kind=belief_patch"]
 
@@ -106,8 +107,7 @@ def test_a_learner_row_is_its_eval_json_episode(run_dir: Path) -> None:
 
 @pytest.mark.slow
 def test_the_report_tabulates_the_rows(run_dir: Path) -> None:
-    summary = json.loads((run_dir / "summary.json").read_text())
-    unknown = summary["unknown_map"]
+    unknown = read_summary(run_dir / "summary.json").unknown_map
     assert list(unknown) == [
         "proposed",
         "proposed-plus",
@@ -120,9 +120,9 @@ def test_the_report_tabulates_the_rows(run_dir: Path) -> None:
     for name, r in unknown.items():
         row = json.loads((run_dir / "navigate" / f"{name}.json").read_text())
         success = [float(e["success"]) for e in row["episodes"]]
-        assert r["success"]["values"] == success
-        assert r["success"]["mean"]["value"] == pytest.approx(np.mean(success))
-    assert unknown["oracle"]["steps_over_oracle"]["mean"]["value"] == 1.0
+        assert r.success.values == tuple(success)
+        assert r.success.mean.value == pytest.approx(np.mean(success))
+    assert unknown["oracle"].steps_over_oracle.mean.value == 1.0
     report = (run_dir / "report.md").read_text()
     assert "## On the map never seen: through the sensor" in report
     assert "| oracle | 2 | 100 [100, 100] | 1.000 [1.000, 1.000] |" in report

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from uavnav.errors import RunFolderError
+from uavnav.records.summary_file import Summary, read_summary
 from uavnav.report.load_run import load_run
 from uavnav.report.paper_claims import NOTHING_ADDED
 from uavnav.report.report import render_markdown
@@ -18,19 +19,22 @@ from uavnav.report.summary import summarize_run
 from .synthetic_run import write_run
 
 
-def report_of(root: Path) -> tuple[dict, str]:
+def report_of(root: Path) -> tuple[Summary, str]:
     run = load_run(root)
-    summary = json.loads(json.dumps(summarize_run(run)))
+    summary = summarize_run(run)
     return summary, render_markdown(run, summary, [], [])
 
 
 def test_summary_json_carries_each_learners_card(reported_run: Path) -> None:
-    summary = json.loads((reported_run / "summary.json").read_text())
-    dqn, proposed = (summary["learners"][n]["card"] for n in ("dqn", "proposed"))
-    assert dqn["learned_parameters"] == 4806  # 3→64→64→6: the tiny map's coords
-    assert dqn["network"] == "MLP 3→64→64→6 (ReLU)" and dqn["tiebreak_delta"] is None
-    assert proposed["tiebreak_delta"] == 1.0
-    assert isinstance(dqn["built_in"], list) and set(proposed["built_in"]) > set(dqn["built_in"])
+    raw = json.loads((reported_run / "summary.json").read_text())
+    assert isinstance(raw["learners"]["dqn"]["card"]["built_in"], list)
+    summary = read_summary(reported_run / "summary.json")
+    dqn, proposed = (summary.learners[n].card for n in ("dqn", "proposed"))
+    assert dqn is not None and proposed is not None
+    assert dqn.learned_parameters == 4806  # 3→64→64→6: the tiny map's coords
+    assert dqn.network == "MLP 3→64→64→6 (ReLU)" and dqn.tiebreak_delta is None
+    assert proposed.tiebreak_delta == 1.0
+    assert set(proposed.built_in) > set(dqn.built_in)
     md = (reported_run / "report.md").read_text()
     assert "## What each learner is" in md
     row = next(line for line in md.splitlines() if line.startswith("| **proposed** | MLP"))
@@ -38,23 +42,25 @@ def test_summary_json_carries_each_learners_card(reported_run: Path) -> None:
 
 
 def test_mdp_planning_is_a_reference_row(reported_run: Path) -> None:
-    summary = json.loads((reported_run / "summary.json").read_text())
-    plan = summary["references"]["mdp_planning"]
-    assert plan["success"] is True and plan["steps"] == summary["references"]["astar"]["steps"]
+    summary = read_summary(reported_run / "summary.json")
+    plan = summary.references.mdp_planning
+    assert plan is not None
+    assert plan.success is True and plan.steps == summary.references.astar.steps
     md = (reported_run / "report.md").read_text()
     assert "| value iteration on the MDP's own rewards (γ 0.99) | yes |" in md
-    assert f"value iteration on the MDP's own rewards (nothing learned) {plan['steps']} steps" in md
-    assert not any("proposed-plus" in c["claim"] for c in summary["claims"])  # not in this run
+    assert f"value iteration on the MDP's own rewards (nothing learned) {plan.steps} steps" in md
+    assert not any("proposed-plus" in c.claim for c in summary.claims)  # not in this run
 
 
 def test_proposed_plus_no_better_than_planning_says_the_learning_added_nothing(tmp_path) -> None:
     root = write_run(tmp_path / "run", learners=("dqn", "proposed-plus"), fail=())
     summary, md = report_of(root)
-    (check,) = [c for c in summary["claims"] if c["claim"].startswith("proposed-plus")]
-    assert check["verdict"] == "disagrees"
-    assert check["text"].endswith(f"{NOTHING_ADDED}.")
+    (check,) = [c for c in summary.claims if c.claim.startswith("proposed-plus")]
+    assert check.verdict == "disagrees"
+    assert check.text.endswith(f"{NOTHING_ADDED}.")
     assert "the learning added nothing on this map" in md
-    assert summary["learners"]["proposed-plus"]["card"]["learned_parameters"] == 9
+    card = summary.learners["proposed-plus"].card
+    assert card is not None and card.learned_parameters == 9
 
 
 def test_proposed_plus_that_arrives_where_planning_does_not_is_better(tmp_path) -> None:
@@ -63,9 +69,9 @@ def test_proposed_plus_that_arrives_where_planning_does_not_is_better(tmp_path) 
     refs["mdp_planning"] = {"success": False, "steps": 100, "outcome": "timeout", "gamma": 0.99}
     (root / "references.json").write_text(json.dumps(refs))
     summary, md = report_of(root)
-    (check,) = [c for c in summary["claims"] if c["claim"].startswith("proposed-plus")]
-    assert check["verdict"] == "agrees" and NOTHING_ADDED not in md
-    assert "never arrives (timeout after 100 steps)" in check["text"]
+    (check,) = [c for c in summary.claims if c.claim.startswith("proposed-plus")]
+    assert check.verdict == "agrees" and NOTHING_ADDED not in md
+    assert "never arrives (timeout after 100 steps)" in check.text
 
 
 def test_a_run_without_mdp_planning_says_so(tmp_path) -> None:
@@ -74,10 +80,11 @@ def test_a_run_without_mdp_planning_says_so(tmp_path) -> None:
     del refs["mdp_planning"]
     (root / "references.json").write_text(json.dumps(refs))
     summary, md = report_of(root)
-    assert "mdp_planning" not in summary["references"]
+    assert summary.references.mdp_planning is None
+    assert "mdp_planning" not in summary.references.to_json()
     assert "did not record planning on the MDP's own rewards" in md
-    (check,) = [c for c in summary["claims"] if c["claim"].startswith("proposed-plus")]
-    assert check["verdict"] == "inconclusive"
+    (check,) = [c for c in summary.claims if c.claim.startswith("proposed-plus")]
+    assert check.verdict == "inconclusive"
 
 
 def test_the_card_follows_the_learners_config_not_its_name(tmp_path) -> None:
@@ -88,9 +95,9 @@ def test_the_card_follows_the_learners_config_not_its_name(tmp_path) -> None:
     config["learner"]["network"] = "planner"
     path.write_text(yaml.safe_dump(config))
     summary, _ = report_of(root)
-    card = summary["learners"]["dqn"]["card"]
-    assert card["learned_parameters"] == 9
-    assert any("six moves, as convolutions" in s for s in card["built_in"])
+    card = summary.learners["dqn"].card
+    assert card is not None and card.learned_parameters == 9
+    assert any("six moves, as convolutions" in s for s in card.built_in)
 
 
 @pytest.mark.parametrize(

@@ -80,16 +80,18 @@ def _with_rule(root: Path, rule_arrives: bool, agreement: float) -> Path:
 def test_a_path_that_is_the_rules_is_called_so(tmp_path: Path) -> None:
     root = _with_rule(write_run(tmp_path / "run"), rule_arrives=True, agreement=1.0)
     summary = summarize(root)
-    prop = summary["learners"]["proposed"]
-    assert prop["same_path_as_rule"]["values"] == [1.0, 1.0]
-    assert prop["learned_only_success"]["values"] == [1.0, 0.0]
-    assert prop["learned_only_steps"]["values"][1] is None
-    assert [p["greedy_success"] for p in prop["delta_probe"]] == [1.0, 1.0]
-    claim = summary["claims"][-1]
-    assert "learned, not the learning-free rule" in claim["claim"]
-    assert claim["verdict"] == "disagrees" and "2 of 2 proposed seeds" in claim["text"]
-    assert summary["references"]["rule"]["success"] is True
-    assert "dqn" in summary["learners"] and "rule_agreement" not in summary["learners"]["dqn"]
+    prop = summary.learners["proposed"]
+    assert prop.same_path_as_rule is not None and prop.same_path_as_rule.values == (1.0, 1.0)
+    assert prop.learned_only_success is not None
+    assert prop.learned_only_success.values == (1.0, 0.0)
+    assert prop.learned_only_steps is not None and prop.learned_only_steps.values[1] is None
+    assert [p.greedy_success for p in prop.delta_probe or ()] == [1.0, 1.0]
+    claim = summary.claims[-1]
+    assert "learned, not the learning-free rule" in claim.claim
+    assert claim.verdict == "disagrees" and "2 of 2 proposed seeds" in claim.text
+    assert summary.references.rule is not None and summary.references.rule.success is True
+    dqn = summary.learners["dqn"]
+    assert dqn.rule_agreement is None and "rule_agreement" not in dqn.to_json()
     table = "\n".join(learning_table(summary))
     assert "| rule only | yes |" in table and "| **proposed** (δ 1) |" in table
     assert "| 2/2 |" in table  # same path as the rule, seeds
@@ -98,19 +100,20 @@ def test_a_path_that_is_the_rules_is_called_so(tmp_path: Path) -> None:
 def test_where_the_rule_never_arrives_the_path_is_learned(tmp_path: Path) -> None:
     root = _with_rule(write_run(tmp_path / "run"), rule_arrives=False, agreement=0.5)
     summary = summarize(root)
-    assert summary["learners"]["proposed"]["same_path_as_rule"]["values"] == [0.0, 0.0]
-    claim = summary["claims"][-1]
-    assert claim["verdict"] == "agrees" and "never arrives" in claim["text"]
-    assert "50 % of proposed's greedy moves" in claim["text"]
+    same = summary.learners["proposed"].same_path_as_rule
+    assert same is not None and same.values == (0.0, 0.0)
+    claim = summary.claims[-1]
+    assert claim.verdict == "agrees" and "never arrives" in claim.text
+    assert "50 % of proposed's greedy moves" in claim.text
 
 
 def test_an_older_run_without_the_rule_is_inconclusive(tmp_path: Path) -> None:
     summary = summarize(write_run(tmp_path / "run"))
-    assert summary["claims"][-1]["verdict"] == "inconclusive"
+    assert summary.claims[-1].verdict == "inconclusive"
     assert "older uavnav" in learning_table(summary)[0]
 
 
 def test_the_paper_length_claim_compares_only_the_papers_learners(tmp_path: Path) -> None:
     root = write_run(tmp_path / "run", learners=("dqn-er", "proposed", "proposed-plus"), fail=())
-    claim = next(c for c in summarize(root)["claims"] if "shortest path" in c["claim"])
-    assert "dqn-er" in claim["text"] and "proposed-plus" not in claim["text"]
+    claim = next(c for c in summarize(root).claims if "shortest path" in c.claim)
+    assert "dqn-er" in claim.text and "proposed-plus" not in claim.text

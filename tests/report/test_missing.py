@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from uavnav.errors import RunFolderError
+from uavnav.records.summary_file import read_summary
 from uavnav.report import build_report
 from uavnav.report.load_run import load_run
 from uavnav.report.summary import summarize_run
@@ -46,12 +47,12 @@ def test_missing_learners_are_listed_and_left_out(tmp_path: Path) -> None:
         "dqn-rs": "not trained to the end: not started",
     }
     summary = summarize_run(run)
-    assert summary["missing"] == ["dqn-er", "dqn-rs"]
-    assert summary["missing_reasons"] == run.missing
-    assert set(summary["learners"]) == {"dqn", "proposed"}
-    c2 = summary["claims"][1]
-    assert c2["verdict"] != "agrees" and "Missing (not in this check): dqn-er, dqn-rs" in c2["text"]
-    assert summary["claims"][2]["verdict"] != "agrees"
+    assert summary.missing == ("dqn-er", "dqn-rs")
+    assert summary.missing_reasons == run.missing
+    assert set(summary.learners) == {"dqn", "proposed"}
+    c2 = summary.claims[1]
+    assert c2.verdict != "agrees" and "Missing (not in this check): dqn-er, dqn-rs" in c2.text
+    assert summary.claims[2].verdict != "agrees"
 
 
 def test_report_of_a_killed_compare_shows_the_missing_learners(
@@ -65,14 +66,14 @@ def test_report_of_a_killed_compare_shows_the_missing_learners(
         assert "missing: dqn-rs (not trained to the end: not started)" in text
         assert "uavnav compare MAP --out DIR --resume" in text
     assert md.index("missing: dqn-er") < md.index("## Results per learner")
-    summary = json.loads((root / "summary.json").read_text())
-    assert summary["missing"] == ["dqn-er", "dqn-rs"]
+    assert json.loads((root / "summary.json").read_text())["missing"] == ["dqn-er", "dqn-rs"]
+    assert read_summary(root / "summary.json").missing == ("dqn-er", "dqn-rs")
     assert not (root / "figures" / "views_dqn-er.png").exists()
 
 
 def test_a_complete_run_has_nothing_missing(reported_run: Path) -> None:
-    summary = json.loads((reported_run / "summary.json").read_text())
-    assert summary["missing"] == [] and summary["missing_reasons"] == {}
+    summary = read_summary(reported_run / "summary.json")
+    assert summary.missing == () and summary.missing_reasons == {}
     assert "missing:" not in (reported_run / "report.md").read_text()
 
 
@@ -81,8 +82,8 @@ def test_a_learner_trained_but_never_flown_is_missing(tmp_path: Path) -> None:
     (root / "flight" / "proposed.json").unlink()
     run = load_run(root)
     assert run.missing == {"proposed": "trained but not flown: flight/proposed.json is absent"}
-    claims = summarize_run(run)["claims"]
-    assert claims[0]["verdict"] == "inconclusive" and "missing" in claims[0]["text"]
+    claims = summarize_run(run).claims
+    assert claims[0].verdict == "inconclusive" and "missing" in claims[0].text
 
 
 def test_a_run_without_any_finished_learner_is_refused(tmp_path: Path) -> None:

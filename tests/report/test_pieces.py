@@ -124,30 +124,27 @@ def test_markdown_tables_headings_images_and_escaping():
 
 
 def test_flight_table_marks_flights_closer_than_the_clearance():
+    from uavnav.records.summary_file import FlightSafety
     from uavnav.report.report import flight_table
 
     def entry(seed, closest, below, collision=False):
-        return {
-            "seed": seed,
-            "rmse_m": 0.0123,
-            "max_error_m": 0.0456,
-            "min_clearance_m": closest,
-            "clearance_m": 0.2,
-            "below_clearance": below,
-            "collision": collision,
-        }
+        return FlightSafety(
+            seed=seed,
+            rmse_m=0.0123,
+            max_error_m=0.0456,
+            min_clearance_m=closest,
+            clearance_m=0.2,
+            below_clearance=below,
+            collision=collision,
+        )
 
-    summary = {
-        "learners": {
-            "dqn": {"flight_safety": [entry(0, 0.31, False), entry(1, 0.15, True)]},
-            "proposed": {"flight_safety": [entry(2, 0.0, True, collision=True)]},
-        }
+    flights = {
+        "dqn": (entry(0, 0.31, False), entry(1, 0.15, True)),
+        "proposed": (entry(2, 0.0, True, collision=True),),
     }
-    lines = flight_table(summary)
+    lines = flight_table(flights)
     assert lines[2] == "| dqn | 0 | 0.310 | 12.30 | 45.60 | yes |"
     assert lines[3] == "| dqn | 1 | 0.150 | 12.30 | 45.60 | **below clearance** (0.2 m) |"
     assert lines[4].endswith("| **COLLISION** |")
     assert lines[-1] == "2 flight(s) marked."
-    assert flight_table({"learners": {"dqn": {"flight_safety": []}}}) == [
-        "No learner's greedy path was flown."
-    ]
+    assert flight_table({"dqn": ()}) == ["No learner's greedy path was flown."]

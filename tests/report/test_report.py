@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 from uavnav.cli import app
 from uavnav.errors import RunFolderError
+from uavnav.records.summary_file import Interval, read_summary
 from uavnav.report import build_report, summarize
 from uavnav.report.load_run import load_run
 from uavnav.report.style import pixel_size
@@ -92,13 +93,13 @@ def test_summary_numbers_recomputed_from_the_run_files(
     """Both the file the report wrote and a fresh ``summarize`` hold the numbers recomputed
     here, independently, from metrics.csv, eval.json and flight/*.json."""
     if source == "summary.json":
-        summary = json.loads((reported_run / "summary.json").read_text())
+        summary = read_summary(reported_run / "summary.json")
     else:
         summary = summarize(reported_run, report_config)
     w = report_config.success_window
     for learner in LEARNERS:
         rows = _read_csv(reported_run / "train" / learner / "metrics.csv")
-        entry = summary["learners"][learner]
+        entry = summary.learners[learner]
         final_rate, final_ret, to_full = [], [], []
         for seed in sorted(rows):
             ep = sorted(rows[seed], key=lambda r: int(r["episode"]))
@@ -106,52 +107,53 @@ def test_summary_numbers_recomputed_from_the_run_files(
             final_rate.append(sum(success[-w:]) / w)
             final_ret.append(sum(float(r["reward"]) for r in ep[-w:]) / w)
             to_full.append(_first_full_window(success, w))
-        assert entry["final_success_rate"]["values"] == pytest.approx(final_rate)
-        assert entry["final_success_rate"]["iqm"]["value"] == pytest.approx(
-            sps.trim_mean(final_rate, 0.25)
-        )
-        assert entry["final_return"]["values"] == pytest.approx(final_ret)
-        assert entry["final_return"]["mean"]["value"] == pytest.approx(np.mean(final_ret))
-        got = [math.nan if v is None else v for v in entry["episodes_to_full_success"]["values"]]
+        assert entry.final_success_rate.values == pytest.approx(final_rate)
+        assert entry.final_success_rate.iqm.value == pytest.approx(sps.trim_mean(final_rate, 0.25))
+        assert entry.final_return.values == pytest.approx(final_ret)
+        assert entry.final_return.mean.value == pytest.approx(np.mean(final_ret))
+        got = [math.nan if v is None else v for v in entry.episodes_to_full_success.values]
         assert got == pytest.approx(to_full, nan_ok=True)
 
         ev = json.loads((reported_run / "train" / learner / "eval.json").read_text())
         ok = [float(s["success"]) for s in ev["seeds"]]
-        assert entry["greedy_success"]["mean"]["value"] == pytest.approx(np.mean(ok))
+        assert entry.greedy_success.mean.value == pytest.approx(np.mean(ok))
         steps = [s["steps"] for s in ev["seeds"] if s["success"]]
-        assert entry["greedy_steps"]["iqm"]["value"] == pytest.approx(sps.trim_mean(steps, 0.25))
+        assert entry.greedy_steps.iqm.value == pytest.approx(sps.trim_mean(steps, 0.25))
 
         flights = json.loads((reported_run / "flight" / f"{learner}.json").read_text())
         flown = [
             float(np.linalg.norm(np.diff(np.array(f["flown"]), axis=0), axis=1).sum())
             for f in flights
         ]  # cell_size 1 m: metres = grid units
-        assert entry["flown_length_cells"]["values"] == pytest.approx(flown)
-        assert entry["tracking_rmse_m"]["values"] == pytest.approx([f["rmse_m"] for f in flights])
-        assert entry["planned_length_cells"]["iqm"]["value"] == pytest.approx(
+        assert entry.flown_length_cells.values == pytest.approx(flown)
+        assert entry.tracking_rmse_m.values == pytest.approx([f["rmse_m"] for f in flights])
+        assert entry.planned_length_cells.iqm.value == pytest.approx(
             sps.trim_mean([f["planned_length_cells"] for f in flights], 0.25)
         )
     # proposed vs dqn on final return: brute-force pair count, ties ½
-    x = summary["learners"]["proposed"]["final_return"]["values"]
-    y = summary["learners"]["dqn"]["final_return"]["values"]
+    x = summary.learners["proposed"].final_return.values
+    y = summary.learners["dqn"].final_return.values
+    assert None not in x and None not in y
     pairs = [1.0 if a > b else 0.5 if a == b else 0.0 for a in x for b in y]
-    p = summary["proposed_vs"]["dqn"]["final_return"]
-    assert p["value"] == pytest.approx(np.mean(pairs))
-    assert p["low"] <= p["value"] <= p["high"]
+    p = summary.proposed_vs["dqn"].final_return
+    assert p.value == pytest.approx(np.mean(pairs))
+    assert p.low is not None and p.value is not None and p.high is not None
+    assert p.low <= p.value <= p.high
 
 
 def test_report_prints_the_computed_numbers_and_claims(reported_run: Path):
-    summary = json.loads((reported_run / "summary.json").read_text())
+    summary = read_summary(reported_run / "summary.json")
     md = (reported_run / "report.md").read_text()
-    rate = summary["learners"]["proposed"]["final_success_rate"]["iqm"]
-    assert f"{100 * rate['value']:.1f} [{100 * rate['low']:.1f}, {100 * rate['high']:.1f}]" in md
-    for claim in summary["claims"]:
-        assert claim["text"] in md
-    verdicts = {c["claim"].split(" ")[0]: c["verdict"] for c in summary["claims"]}
+    rate = summary.learners["proposed"].final_success_rate.iqm
+    assert rate.value is not None and rate.low is not None and rate.high is not None
+    assert f"{100 * rate.value:.1f} [{100 * rate.low:.1f}, {100 * rate.high:.1f}]" in md
+    for claim in summary.claims:
+        assert claim.text in md
+    verdicts = {c.claim.split(" ")[0]: c.verdict for c in summary.claims}
     assert set(verdicts.values()) <= {"agrees", "disagrees", "inconclusive"}
     # tiny map: the paper's 10.72 cannot apply; both proposed seeds reach a full 10-window
-    assert summary["claims"][3]["verdict"] == "inconclusive"
-    assert summary["claims"][0]["verdict"] == "agrees"
+    assert summary.claims[3].verdict == "inconclusive"
+    assert summary.claims[0].verdict == "agrees"
     assert "'seeds': [0, 1]" not in md and "seeds: [0, 1]" in md
     assert "numpy 2.4.6" in md
 
@@ -189,12 +191,12 @@ def test_a_learner_that_never_flew_is_reported_as_such(tmp_path: Path):
     root = write_run(tmp_path / "run", fail=(("dqn", 0), ("dqn", 1)))
     run = load_run(root)
     summary = summarize_run(run)
-    dqn = summary["learners"]["dqn"]
-    assert dqn["greedy_success"]["mean"]["value"] == 0.0
-    assert dqn["flown_length_cells"]["iqm"] == {"value": None, "low": None, "high": None, "n": 0}
-    assert summary["proposed_vs"]["dqn"]["flown_length_cells"]["value"] is None
-    c3 = summary["claims"][2]
-    assert c3["verdict"] == "inconclusive" and "Too few learners" in c3["text"]
+    dqn = summary.learners["dqn"]
+    assert dqn.greedy_success.mean.value == 0.0
+    assert dqn.flown_length_cells.iqm == Interval(value=None, low=None, high=None, n=0)
+    assert summary.proposed_vs["dqn"].flown_length_cells.value is None
+    c3 = summary.claims[2]
+    assert c3.verdict == "inconclusive" and "Too few learners" in c3.text
     for path in (
         plot_learner_views(run, "dqn", tmp_path / "views.png"),
         plot_lengths(run, summary, tmp_path / "lengths.png"),

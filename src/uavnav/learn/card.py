@@ -6,51 +6,22 @@ function of the resolved :class:`~uavnav.learn.config.TrainConfig` (and the grid
 fixes an MLP's input width), never written per preset, so a custom learner (``--set
 learner.network=planner``) gets the card of what it is. The parameter count comes from the
 parameter pytree itself, built by ``jax.eval_shape`` of the network's init: nothing is computed.
+The card is the record :class:`uavnav.records.summary_file.LearnerCard`, as ``summary.json``
+holds it.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-from typing import Any
 
 import jax
 
 from uavnav.learn.config import LearnerConfig, TrainConfig
 from uavnav.learn.memory import network_input_size
 from uavnav.learn.q_function import init_network
+from uavnav.records.summary_file import LearnerCard
 
-
-@dataclass(frozen=True)
-class LearnerCard:
-    """What a learner is: its network, what it reads, how it learns, what is built in."""
-
-    variant: str
-    """Preset the learner started from (its switches may have been changed since)."""
-    network: str
-    """The Q-network in words: MLP widths, or the planner's kernel and sweeps."""
-    observation: str
-    """What the network reads of a state."""
-    replay: str
-    """Experience source: none, uniform (capacity) or prioritized (α, β)."""
-    l2: float
-    """λ of the weight penalty (0: none)."""
-    tiebreak_delta: float | None
-    """δ of the paper's tie-break; None when the learner takes the plain argmax."""
-    shaping: str | None
-    """The shaping potential added to rewards; None without shaping."""
-    exploring_starts: float | None
-    """Share of training episodes that start at a random free cell; None when off."""
-    extras: tuple[str, ...]
-    """The other switches that are on (goal emphasis, double-DQN, …), in words."""
-    built_in: tuple[str, ...]
-    """What the learner is given rather than learns, one statement each."""
-    learned_parameters: int
-    """Numbers in the online network's parameter pytree: what training changes."""
-
-    def to_json(self) -> dict[str, Any]:
-        """The card as JSON-ready data (tuples as lists)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+__all__ = ["LearnerCard", "learned_parameters", "learner_card"]
 
 
 def learned_parameters(config: TrainConfig, grid_shape: tuple[int, int, int]) -> int:

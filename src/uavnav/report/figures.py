@@ -8,8 +8,8 @@ lists them, so that the report and its tests agree on one set of files.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
+from uavnav.records.summary_file import Summary
 from uavnav.report.config import ReportConfig
 from uavnav.report.learner_views import plot_learner_views
 from uavnav.report.path_figures import plot_lengths, plot_top_view
@@ -18,7 +18,7 @@ from uavnav.report.training_curves import plot_curve_comparison, plot_learner_cu
 
 
 def write_figures(
-    run: RunData, summary: dict[str, Any], out_dir: Path, config: ReportConfig | None = None
+    run: RunData, summary: Summary, out_dir: Path, config: ReportConfig | None = None
 ) -> list[Path]:
     """Every figure of the report into ``out_dir``; returns their paths in report order."""
     cfg = config or ReportConfig()

@@ -1,9 +1,11 @@
 """Every per-learner number of the report: estimates over seeds, with the values behind them.
 
-Each number is an entry with the seeds, the per-seed values and their IQM and mean, each with a
-bootstrap interval (:func:`~uavnav.report.stats.interval_estimate`, the config's resamples and
-confidence, a fresh Generator seeded with ``bootstrap_seed``), so that it can be recomputed from
-``metrics.csv``, ``eval.json`` and ``flight/<variant>.json`` alone. What each number means is
+Each number is an :class:`~uavnav.records.summary_file.Estimate`: the seeds, the per-seed values
+and their IQM and mean, each with a bootstrap interval
+(:func:`~uavnav.report.stats.interval_estimate`, the config's resamples and confidence, a fresh
+Generator seeded with ``bootstrap_seed``), so that it can be recomputed from
+``metrics.csv``, ``eval.json`` and ``flight/<variant>.json`` alone; a learner's numbers are one
+:class:`~uavnav.records.summary_file.LearnerSummary`. What each number means is
 :data:`DEFINITIONS`; :func:`compare_proposed` sets the proposed learner against each other.
 """
 
@@ -15,6 +17,15 @@ from typing import Any
 import numpy as np
 
 from uavnav.records.flight_file import FlightRecord
+from uavnav.records.summary_file import (
+    NO_DATA,
+    DeltaProbeSummary,
+    Estimate,
+    FlightSafety,
+    FullSuccess,
+    LearnerSummary,
+    ProposedVs,
+)
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
 from uavnav.report.run_data import LearnerRun, RunData
@@ -54,18 +65,27 @@ def flown_length_cells(flight: FlightRecord, cell_size: tuple[float, float, floa
     return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
 
 
-def _metric(seeds: list[int], values: list[float], config: ReportConfig) -> dict[str, Any]:
+def _metric(seeds: list[int], values: list[float], config: ReportConfig) -> Estimate:
     kw = dict(resamples=config.resamples, confidence=config.confidence, seed=config.bootstrap_seed)
     arr = np.array(values, dtype=float)
-    return {
-        "seeds": seeds,
-        "values": [None if math.isnan(v) else float(v) for v in arr],
-        "iqm": stats.interval_estimate(arr, "iqm", **kw).as_dict(),
-        "mean": stats.interval_estimate(arr, "mean", **kw).as_dict(),
-    }
+    return Estimate(
+        seeds=tuple(seeds),
+        values=tuple(None if math.isnan(v) else float(v) for v in arr),
+        iqm=stats.interval_estimate(arr, "iqm", **kw).as_interval(),
+        mean=stats.interval_estimate(arr, "mean", **kw).as_interval(),
+    )
 
 
-def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -> dict[str, Any]:
+def _full_success(seeds: list[int], to_full: list[float], config: ReportConfig) -> FullSuccess:
+    """Episodes to a full window of successes; no IQM or mean when a seed never got there."""
+    full = _metric(seeds, to_full, config)
+    reached = sum(not math.isnan(v) for v in to_full)
+    censored = reached < len(seeds)  # a censored seed: no honest IQM over all seeds
+    iqm, mean = (NO_DATA, NO_DATA) if censored else (full.iqm, full.mean)
+    return FullSuccess(full.seeds, full.values, iqm, mean, reached=reached, of=len(seeds))
+
+
+def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -> LearnerSummary:
     """Every per-learner number of the report, with the per-seed values behind it."""
     seeds = learner.seeds
     windows, to_full, final_rate, final_ret = [], [], [], []
@@ -78,13 +98,6 @@ def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -
         to_full.append(math.nan if reached is None else float(reached))
         final_rate.append(float(np.mean(success[-w:])))
         final_ret.append(float(np.nanmean(m.columns["reward"][-w:])))
-    full = _metric(seeds, to_full, config)
-    reached_count = sum(not math.isnan(v) for v in to_full)
-    if reached_count < len(seeds):  # a censored seed: no honest IQM over all seeds
-        for key in ("iqm", "mean"):
-            full[key] = {"value": None, "low": None, "high": None, "n": 0}
-    full.update(reached=reached_count, of=len(seeds))
-
     eval_seeds = sorted(learner.evals)
     ok = [learner.evals[s].success for s in eval_seeds]
     greedy_steps = [
@@ -97,53 +110,49 @@ def summarize_learner(run: RunData, learner: LearnerRun, config: ReportConfig) -
     flown = _metric(
         flight_seeds, [flown_length_cells(f, run.grid.cell_size) for f in flights], config
     )
-    episodes = [learner.metrics[s].n_episodes for s in seeds]
-    out = {
-        "seeds": seeds,
-        "episodes": episodes,
-        "window": windows,
-        "episodes_to_full_success": full,
-        "final_success_rate": _metric(seeds, final_rate, config),
-        "final_return": _metric(seeds, final_ret, config),
-        "greedy_success": _metric(eval_seeds, [float(v) for v in ok], config),
-        "greedy_steps": steps,
-        "astar_steps": astar.steps,
-        "planned_length_cells": _metric(
+    tied = {} if learner.learning_vs_rule is None else learning_vs_rule(run, learner, config)
+    return LearnerSummary(
+        seeds=tuple(seeds),
+        episodes=tuple(learner.metrics[s].n_episodes for s in seeds),
+        window=tuple(windows),
+        episodes_to_full_success=_full_success(seeds, to_full, config),
+        final_success_rate=_metric(seeds, final_rate, config),
+        final_return=_metric(seeds, final_ret, config),
+        greedy_success=_metric(eval_seeds, [float(v) for v in ok], config),
+        greedy_steps=steps,
+        astar_steps=astar.steps,
+        planned_length_cells=_metric(
             flight_seeds, [f.planned_length_cells for f in flights], config
         ),
-        "flown_length_cells": flown,
-        "anyangle_length": anyangle.length,
-        "tracking_rmse_m": _metric(flight_seeds, [f.rmse_m for f in flights], config),
-        "flight_safety": flight_safety(flights),
-    }
-    if learner.learning_vs_rule is not None:
-        out.update(learning_vs_rule(run, learner, config))
-    return out
+        flown_length_cells=flown,
+        anyangle_length=anyangle.length,
+        tracking_rmse_m=_metric(flight_seeds, [f.rmse_m for f in flights], config),
+        flight_safety=flight_safety(flights),
+        **tied,
+    )
 
 
-def flight_safety(flights: list[FlightRecord]) -> list[dict[str, Any]]:
+def flight_safety(flights: list[FlightRecord]) -> tuple[FlightSafety, ...]:
     """Per flown seed: RMSE, max error, min clearance, the configured clearance and the marks
     (None where a flight record predates the field)."""
-    out = []
-    for f in flights:
-        out.append(
-            {
-                "seed": f.seed,
-                "rmse_m": f.rmse_m,
-                "max_error_m": f.max_error_m,
-                "min_clearance_m": f.min_clearance_m,
-                "clearance_m": f.clearance_m,
-                "below_clearance": f.below_clearance,
-                "collision": f.collision,
-            }
+    return tuple(
+        FlightSafety(
+            seed=f.seed,
+            rmse_m=f.rmse_m,
+            max_error_m=f.max_error_m,
+            min_clearance_m=f.min_clearance_m,
+            clearance_m=f.clearance_m,
+            below_clearance=f.below_clearance,
+            collision=f.collision,
         )
-    return out
+        for f in flights
+    )
 
 
 def learning_vs_rule(run: RunData, learner: LearnerRun, config: ReportConfig) -> dict[str, Any]:
     """How much of a tie-break learner's result is learned: its agreement with the rule, the
     network alone (δ = 0), whether its path is the rule's, and its greedy success at each probed
-    δ (same networks)."""
+    δ (same networks); the :class:`LearnerSummary` fields they fill, by name."""
     rec = learner.learning_vs_rule
     assert rec is not None  # only tie-break learners have one
     seeds = sorted(learner.evals)
@@ -164,33 +173,37 @@ def learning_vs_rule(run: RunData, learner: LearnerRun, config: ReportConfig) ->
             config,
         ),
         "same_path_as_rule": _metric(seeds, same, config),
-        "delta_probe": [
-            {
-                "delta": p.delta,
-                "greedy_success": sum(bool(r.success) for r in p.seeds) / len(p.seeds),
-                "greedy_steps": [r.steps if r.success else None for r in p.seeds],
-            }
+        "delta_probe": tuple(
+            DeltaProbeSummary(
+                delta=p.delta,
+                greedy_success=sum(bool(r.success) for r in p.seeds) / len(p.seeds),
+                greedy_steps=tuple(r.steps if r.success else None for r in p.seeds),
+            )
             for p in rec.delta_probe
-        ],
+        ),
     }
 
 
-def _values(entry: dict[str, Any]) -> np.ndarray:
-    return np.array([math.nan if v is None else v for v in entry["values"]], dtype=float)
+def _values(entry: Estimate) -> np.ndarray:
+    return np.array([math.nan if v is None else v for v in entry.values], dtype=float)
 
 
-def compare_proposed(learners: dict[str, dict[str, Any]], config: ReportConfig) -> dict[str, Any]:
+def compare_proposed(
+    learners: dict[str, LearnerSummary], config: ReportConfig
+) -> dict[str, ProposedVs]:
     """P(proposed better than each other learner) on final return and on flown path length."""
     if "proposed" not in learners:
         return {}
     kw = dict(resamples=config.resamples, confidence=config.confidence, seed=config.bootstrap_seed)
-    out: dict[str, Any] = {}
+    out: dict[str, ProposedVs] = {}
     for name, entry in learners.items():
         if name == "proposed":
             continue
-        out[name] = {}
+        p: dict[str, Any] = {}
         for metric, higher in _HIGHER_IS_BETTER.items():
-            x, y = _values(learners["proposed"][metric]), _values(entry[metric])
+            x = _values(getattr(learners["proposed"], metric))
+            y = _values(getattr(entry, metric))
             sign = 1.0 if higher else -1.0
-            out[name][metric] = stats.improvement_estimate(sign * x, sign * y, **kw).as_dict()
+            p[metric] = stats.improvement_estimate(sign * x, sign * y, **kw).as_interval()
+        out[name] = ProposedVs(**p)
     return out

@@ -11,8 +11,7 @@ rewards and nothing learned.
 
 from __future__ import annotations
 
-from typing import Any
-
+from uavnav.records.summary_file import Claim, LearnerSummary
 from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.style import PAPER_LEARNERS
@@ -27,11 +26,11 @@ PAPER_LENGTH_CELLS = 10.72
 LENGTH_TOLERANCE = 0.05
 
 
-def _claim(claim: str, verdict: str, text: str) -> dict[str, str]:
-    return {"claim": claim, "verdict": verdict, "text": text}
+def _claim(claim: str, verdict: str, text: str) -> Claim:
+    return Claim(claim=claim, verdict=verdict, text=text)
 
 
-def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
+def check_claims(run: RunData, learners: dict[str, LearnerSummary]) -> list[Claim]:
     """The paper's three claims, each with a verdict and a sentence built from measured numbers.
 
     Verdicts: ``agrees``, ``disagrees``, or ``inconclusive`` where the run cannot test the claim
@@ -53,25 +52,25 @@ def check_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict
     ]
 
 
-def _full_success_claim(prop: dict[str, Any]) -> dict[str, str]:
+def _full_success_claim(prop: LearnerSummary) -> Claim:
     """Claim 1: proposed reaches 100 % success after 1500 episodes."""
-    full = prop["episodes_to_full_success"]
-    n_ep = min(prop["episodes"])
+    full = prop.episodes_to_full_success
+    n_ep = min(prop.episodes)
     c1 = f"proposed reaches 100 % success within {PAPER_PROPOSED_EPISODES} episodes"
-    per_seed = ", ".join("never" if v is None else str(int(v)) for v in full["values"])
-    w = min(prop["window"])
-    if full["reached"] == full["of"]:
-        iqm = full["iqm"]["value"]
-        verdict = "agrees" if iqm <= PAPER_PROPOSED_EPISODES else "disagrees"
+    per_seed = ", ".join("never" if v is None else str(int(v)) for v in full.values)
+    w = min(prop.window)
+    if full.reached == full.of:
+        iqm = full.iqm.value
+        verdict = "agrees" if iqm is not None and iqm <= PAPER_PROPOSED_EPISODES else "disagrees"
         text = (
-            f"All {full['of']} proposed seeds reached a full {w}-episode window of successes, "
-            f"after an IQM of {format_estimate(full['iqm'], 0)} episodes (per seed: {per_seed}); "
+            f"All {full.of} proposed seeds reached a full {w}-episode window of successes, "
+            f"after an IQM of {format_estimate(full.iqm, 0)} episodes (per seed: {per_seed}); "
             f"the paper reports {PAPER_PROPOSED_EPISODES}."
         )
     else:
         verdict = "disagrees" if n_ep >= PAPER_PROPOSED_EPISODES else "inconclusive"
         text = (
-            f"{full['reached']} of {full['of']} proposed seeds reached a full {w}-episode window "
+            f"{full.reached} of {full.of} proposed seeds reached a full {w}-episode window "
             f"of successes within {n_ep} episodes (per seed: {per_seed})"
             + (
                 "."
@@ -82,7 +81,7 @@ def _full_success_claim(prop: dict[str, Any]) -> dict[str, str]:
     return _claim(c1, verdict, text)
 
 
-def _baselines_claim(run: RunData, learners: dict[str, dict[str, Any]]) -> dict[str, str]:
+def _baselines_claim(run: RunData, learners: dict[str, LearnerSummary]) -> Claim:
     """Claim 2: the baselines stay below 100 % after 2000 episodes."""
     c2 = f"DQN, DQN-ER and DQN-RS stay below 100 % success after {PAPER_OTHERS_EPISODES} episodes"
     baselines = [n for n in PAPER_LEARNERS if n in learners and n != "proposed"]
@@ -90,11 +89,12 @@ def _baselines_claim(run: RunData, learners: dict[str, dict[str, Any]]) -> dict[
         return _claim(c2, "inconclusive", "The run has none of dqn, dqn-er, dqn-rs.")
     parts, verdicts = [], []
     for name in baselines:
-        rate = learners[name]["final_success_rate"]["iqm"]["value"]
-        eps = min(learners[name]["episodes"])
+        rate = learners[name].final_success_rate.iqm.value
+        assert rate is not None  # every seed has a final success rate
+        eps = min(learners[name].episodes)
         parts.append(
             f"{name} ends at {100 * rate:.0f} % (IQM over the last "
-            f"{min(learners[name]['window'])} episodes, after {eps} episodes)"
+            f"{min(learners[name].window)} episodes, after {eps} episodes)"
         )
         if rate >= 1.0:
             verdicts.append("disagrees")
@@ -117,17 +117,14 @@ def _baselines_claim(run: RunData, learners: dict[str, dict[str, Any]]) -> dict[
     return _claim(c2, verdict, text)
 
 
-def _paper_lengths(learners: dict[str, dict[str, Any]]) -> dict[str, float]:
+def _paper_lengths(learners: dict[str, LearnerSummary]) -> dict[str, float]:
     """Each of the paper's learners' planned path length (IQM, grid units), where one has one:
     proposed-plus and the ablations are not its claim."""
-    return {
-        n: e["planned_length_cells"]["iqm"]["value"]
-        for n, e in learners.items()
-        if n in PAPER_LEARNERS and e["planned_length_cells"]["iqm"]["value"] is not None
-    }
+    found = {n: e.planned_length_cells.iqm.value for n, e in learners.items()}
+    return {n: v for n, v in found.items() if n in PAPER_LEARNERS and v is not None}
 
 
-def _shortest_path_claim(run: RunData, lengths: dict[str, float]) -> dict[str, str]:
+def _shortest_path_claim(run: RunData, lengths: dict[str, float]) -> Claim:
     """Claim 3: proposed flies the shortest path of the paper's learners."""
     c3 = "proposed gives the shortest path among the paper's learners"
     if "proposed" not in lengths or len(lengths) < 2:
@@ -150,7 +147,7 @@ def _shortest_path_claim(run: RunData, lengths: dict[str, float]) -> dict[str, s
     return _claim(c3, verdict, text)
 
 
-def _path_length_claim(run: RunData, lengths: dict[str, float]) -> dict[str, str]:
+def _path_length_claim(run: RunData, lengths: dict[str, float]) -> Claim:
     """Claim 3's figure: proposed's path is about 10.72 grid units on the paper's map."""
     c4 = f"proposed's path is about {PAPER_LENGTH_CELLS} grid units (paper's map)"
     length = lengths.get("proposed")
@@ -173,18 +170,20 @@ def _path_length_claim(run: RunData, lengths: dict[str, float]) -> dict[str, str
     return _claim(c4, "agrees" if close else "disagrees", text)
 
 
-def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:
+def learned_claim(run: RunData, prop: LearnerSummary) -> Claim:
     """Not the paper's claim but the test of it: is proposed's greedy path its own, or the path
     the learning-free rule (nearest valid neighbour) takes without any learning?"""
     claim = "proposed's greedy path is learned, not the learning-free rule's (uavnav check)"
     rule = run.rule.get("rule")
-    if rule is None or "same_path_as_rule" not in prop:
+    same_path, alone_success = prop.same_path_as_rule, prop.learned_only_success
+    if rule is None or same_path is None or alone_success is None or prop.rule_agreement is None:
         return _claim(claim, "inconclusive", "The run did not record the rule's roll-out.")
-    n = len(prop["seeds"])
-    ok = sum(v == 1.0 for v in prop["greedy_success"]["values"])
-    same = sum(v == 1.0 for v in prop["same_path_as_rule"]["values"])
-    alone = sum(v == 1.0 for v in prop["learned_only_success"]["values"])
-    agree = prop["rule_agreement"]["iqm"]["value"]
+    n = len(prop.seeds)
+    ok = sum(v == 1.0 for v in prop.greedy_success.values)
+    same = sum(v == 1.0 for v in same_path.values)
+    alone = sum(v == 1.0 for v in alone_success.values)
+    agree = prop.rule_agreement.iqm.value
+    assert agree is not None  # every seed has a share of moves
     rule_text = (
         f"the rule alone reaches the goal in {rule.steps} steps"
         if rule.success
@@ -193,7 +192,7 @@ def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:
     text = (
         f"{same} of {n} proposed seeds fly cell for cell the rule's path; {rule_text}; "
         f"{100 * agree:.0f} % of proposed's greedy moves (IQM over seeds, δ = "
-        f"{prop['tiebreak_delta']}) are the rule's; the network alone (δ = 0) reaches the goal in "
+        f"{prop.tiebreak_delta}) are the rule's; the network alone (δ = 0) reaches the goal in "
         f"{alone} of {n} seeds."
     )
     if ok == 0:
@@ -205,7 +204,7 @@ def learned_claim(run: RunData, prop: dict[str, Any]) -> dict[str, str]:
 NOTHING_ADDED = "the learning added nothing on this map"
 
 
-def planning_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[dict[str, str]]:
+def planning_claims(run: RunData, learners: dict[str, LearnerSummary]) -> list[Claim]:
     """uavnav's check of proposed-plus (none when the run has no such learner): does it do
     better than value iteration on the MDP's own rewards, nothing learned (``mdp_planning``)?
     Better: more of its seeds arrive than the reference does (1 or 0), or, both arriving, fewer
@@ -220,11 +219,11 @@ def planning_claims(run: RunData, learners: dict[str, dict[str, Any]]) -> list[d
     if plan is None:
         return [_claim(claim, "inconclusive", "The run did not record mdp_planning.")]
     e = learners[name]
-    n = len(e["greedy_success"]["values"])
-    ok = sum(v == 1.0 for v in e["greedy_success"]["values"])
-    steps = e["greedy_steps"]["iqm"]["value"]
+    n = len(e.greedy_success.values)
+    ok = sum(v == 1.0 for v in e.greedy_success.values)
+    steps = e.greedy_steps.iqm.value
     mine = f"{ok} of {n} {name} seeds reach the goal" + (
-        f", in {format_estimate(e['greedy_steps']['iqm'], 1)} steps (IQM)" if ok else ""
+        f", in {format_estimate(e.greedy_steps.iqm, 1)} steps (IQM)" if ok else ""
     )
     reference = (
         f"reaches it in {plan.steps} steps"

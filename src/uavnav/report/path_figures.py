@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from matplotlib.patches import Patch
 
+from uavnav.records.summary_file import Estimate, Summary
 from uavnav.report.paper_claims import PAPER_LENGTH_CELLS
 from uavnav.report.png_figure import new_figure, save_figure
 from uavnav.report.run_data import RunData
@@ -92,7 +93,7 @@ _LENGTH_BARS = (
 _BAR_WIDTH = 0.38
 
 
-def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
+def plot_lengths(run: RunData, summary: Summary, path: Path) -> Path:
     """Waypoint and flown path lengths per learner (mean over seeds, CI bars, seeds as dots)."""
     fig = new_figure("lengths")
     ax = fig.add_subplot(1, 1, 1)
@@ -101,7 +102,7 @@ def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
     for k, (key, _, hatch) in enumerate(_LENGTH_BARS):
         for i, name in enumerate(names):
             x = i + (k - 0.5) * _BAR_WIDTH
-            entry = summary["learners"][name][key]
+            entry = getattr(summary.learners[name], key)
             _length_bar(ax, x, entry, learner_color(name), hatch, rng, i == 0 and k == 0)
     _length_references(ax, run)
     ax.set_xticks(range(len(names)), names)
@@ -110,7 +111,7 @@ def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
     tops = [PAPER_LENGTH_CELLS] + [r.length for r in run.references.values()]
     for name in names:
         for key, _, _ in _LENGTH_BARS:
-            high = summary["learners"][name][key]["mean"]["high"]
+            high = getattr(summary.learners[name], key).mean.high
             tops.append(high if high is not None else 0.0)
     ax.set_ylim(0, 1.18 * max(tops))
     ax.grid(axis="y", alpha=0.3)
@@ -122,7 +123,7 @@ def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
     ax.legend(handles=handles, loc="lower right", fontsize=8, framealpha=0.9)
     ax.set_title(
         f"Path length per learner: bar = mean over seeds, whisker = "
-        f"{100 * summary['settings']['confidence']:.0f} % bootstrap CI"
+        f"{100 * summary.settings.confidence:.0f} % bootstrap CI"
     )
     return save_figure(fig, path)
 
@@ -130,7 +131,7 @@ def plot_lengths(run: RunData, summary: dict[str, Any], path: Path) -> Path:
 def _length_bar(
     ax: Any,
     x: float,
-    entry: dict[str, Any],
+    entry: Estimate,
     color: str,
     hatch: str | None,
     rng: np.random.Generator,
@@ -138,14 +139,14 @@ def _length_bar(
 ) -> None:
     """One bar at ``x``: the mean length with its CI, its value and n, and the seeds as dots
     (jittered by ``rng``; ``label_seeds`` gives the dots their legend entry)."""
-    est = entry["mean"]
-    if est["value"] is None:
+    est = entry.mean
+    if est.value is None or est.low is None or est.high is None:
         ax.text(x, 0, "none\nflown", ha="center", va="bottom", fontsize=8)
         return
-    err = [[est["value"] - est["low"]], [est["high"] - est["value"]]]
+    err = [[est.value - est.low], [est.high - est.value]]
     ax.bar(
         x,
-        est["value"],
+        est.value,
         width=_BAR_WIDTH * 0.92,
         color=color,
         alpha=0.55 if hatch else 0.9,
@@ -156,13 +157,13 @@ def _length_bar(
     )
     ax.text(
         x,
-        est["high"],
-        f"{est['value']:.2f}\nn={est['n']}",
+        est.high,
+        f"{est.value:.2f}\nn={est.n}",
         ha="center",
         va="bottom",
         fontsize=8,
     )
-    vals = [v for v in entry["values"] if v is not None]
+    vals = [v for v in entry.values if v is not None]
     ax.scatter(
         x + rng.uniform(-0.08, 0.08, len(vals)),
         vals,

@@ -6,13 +6,13 @@ written as ``summary.json``, so a reader (or a test) can recompute every one of 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 from uavnav.errors import RunFolderError
 from uavnav.io import write_text
 from uavnav.records.json_file import read_json
+from uavnav.records.summary_file import Estimate, FlightSafety, Summary, write_summary
 from uavnav.report.animation import write_animation
 from uavnav.report.belief_viewer import write_unknown_viewer
 from uavnav.report.config import ReportConfig
@@ -27,29 +27,31 @@ from uavnav.report.unknown_map import UNKNOWN_MAP_DEFINITIONS, unknown_map_table
 from uavnav.report.viewer import write_viewer
 
 
-def _est(entry: dict[str, Any], digits: int = 2, scale: float = 1.0, how: str = "iqm") -> str:
-    return format_estimate(entry[how], digits, scale)
+def _est(entry: Estimate | None, digits: int = 2, scale: float = 1.0, how: str = "iqm") -> str:
+    if entry is None:
+        return "n/a"
+    return format_estimate(entry.iqm if how == "iqm" else entry.mean, digits, scale)
 
 
-def learner_table(summary: dict[str, Any]) -> list[str]:
+def learner_table(summary: Summary) -> list[str]:
     """The per-learner table (markdown lines): IQM [95 % CI] over seeds."""
-    ref = summary["references"]
+    ref = summary.references
     head = (
         "| learner | seeds | episodes to 100 % (W-window) | final success rate % | "
-        "greedy success % | greedy steps (A*: {a}) | waypoint length, cells | flown length, "
-        "cells (any-angle: {aa:.2f}) | tracking RMSE, mm |"
-    ).format(a=ref["astar"]["steps"], aa=ref["anyangle"]["length"])
+        f"greedy success % | greedy steps (A*: {ref.astar.steps}) | waypoint length, cells | "
+        f"flown length, cells (any-angle: {ref.anyangle.length:.2f}) | tracking RMSE, mm |"
+    )
     lines = [head, "|" + "---|" * 9]
-    for name, e in summary["learners"].items():
-        full = e["episodes_to_full_success"]
-        reached = f"{full['reached']}/{full['of']} reached"
-        to_full = f"{_est(full, 0)}" if full["iqm"]["value"] is not None else "n/a"
+    for name, e in summary.learners.items():
+        full = e.episodes_to_full_success
+        reached = f"{full.reached}/{full.of} reached"
+        to_full = f"{_est(full, 0)}" if full.iqm.value is not None else "n/a"
         lines.append(
-            f"| **{name}** | {len(e['seeds'])} | {to_full} ({reached}, W = {min(e['window'])}) "
-            f"| {_est(e['final_success_rate'], 1, 100)} "
-            f"| {_est(e['greedy_success'], 0, 100, 'mean')} "
-            f"| {_est(e['greedy_steps'], 1)} | {_est(e['planned_length_cells'])} "
-            f"| {_est(e['flown_length_cells'])} | {_est(e['tracking_rmse_m'], 4, 1000)} |"
+            f"| **{name}** | {len(e.seeds)} | {to_full} ({reached}, W = {min(e.window)}) "
+            f"| {_est(e.final_success_rate, 1, 100)} "
+            f"| {_est(e.greedy_success, 0, 100, 'mean')} "
+            f"| {_est(e.greedy_steps, 1)} | {_est(e.planned_length_cells)} "
+            f"| {_est(e.flown_length_cells)} | {_est(e.tracking_rmse_m, 4, 1000)} |"
         )
     return lines
 
@@ -58,31 +60,31 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def card_table(summary: dict[str, Any]) -> list[str]:
+def card_table(summary: Summary) -> list[str]:
     """What each learner is (markdown lines): its card, built from its resolved config."""
     lines = [
         "| learner | network | observation | replay | L2 λ | tie-break δ | shaping | exploring "
         "starts | other switches | learned parameters | built in |",
         "|" + "---|" * 11,
     ]
-    for name, e in summary["learners"].items():
-        c = e.get("card")
+    for name, e in summary.learners.items():
+        c = e.card
         if c is None:
             lines.append(f"| **{name}** |" + " n/a |" * 10)
             continue
-        delta = "none (argmax)" if c["tiebreak_delta"] is None else f"{c['tiebreak_delta']:g}"
-        starts = "off" if c["exploring_starts"] is None else f"{100 * c['exploring_starts']:.0f} %"
+        delta = "none (argmax)" if c.tiebreak_delta is None else f"{c.tiebreak_delta:g}"
+        starts = "off" if c.exploring_starts is None else f"{100 * c.exploring_starts:.0f} %"
         cells = [
-            c["network"],
-            c["observation"],
-            c["replay"],
-            f"{c['l2']:g}",
+            c.network,
+            c.observation,
+            c.replay,
+            f"{c.l2:g}",
             delta,
-            c["shaping"] or "none",
+            c.shaping or "none",
             starts,
-            "; ".join(c["extras"]) or "none",
-            f"{c['learned_parameters']:,}",
-            "; ".join(c["built_in"]) or "nothing",
+            "; ".join(c.extras) or "none",
+            f"{c.learned_parameters:,}",
+            "; ".join(c.built_in) or "nothing",
         ]
         lines.append(f"| **{name}** | " + " | ".join(_cell(x) for x in cells) + " |")
     return lines
@@ -92,47 +94,49 @@ def _mm(value: float | None, scale: float = 1000.0, digits: int = 2) -> str:
     return "n/a" if value is None else f"{scale * value:.{digits}f}"
 
 
-def flight_table(summary: dict[str, Any]) -> list[str]:
-    """Is each flight safe to fly? Per learner and flown seed: min clearance to an obstacle
-    cell, tracking RMSE and max error; a flight closer than the configured clearance is marked."""
+def flight_table(flights: dict[str, tuple[FlightSafety, ...]]) -> list[str]:
+    """Is each flight safe to fly? Per learner (``flights``: its entries' ``flight_safety``) and
+    flown seed: min clearance to an obstacle cell, tracking RMSE and max error; a flight closer
+    than the configured clearance is marked."""
     lines = [
         "| learner | seed | min clearance, m | tracking RMSE, mm | max error, mm | safe? |",
         "|---|---|---|---|---|---|",
     ]
     marked = 0
-    for name, e in summary["learners"].items():
-        for f in e.get("flight_safety", []):
-            if f["collision"]:
+    for name, safety in flights.items():
+        for f in safety:
+            if f.collision:
                 verdict, marked = "**COLLISION**", marked + 1
-            elif f["below_clearance"]:
-                verdict = f"**below clearance** ({f['clearance_m']} m)"
+            elif f.below_clearance:
+                verdict = f"**below clearance** ({f.clearance_m} m)"
                 marked += 1
-            elif f["below_clearance"] is None:
+            elif f.below_clearance is None:
                 verdict = "n/a (record predates min clearance)"
             else:
                 verdict = "yes"
             lines.append(
-                f"| {name} | {f['seed']} | {_mm(f['min_clearance_m'], 1.0, 3)} "
-                f"| {_mm(f['rmse_m'])} | {_mm(f['max_error_m'])} | {verdict} |"
+                f"| {name} | {f.seed} | {_mm(f.min_clearance_m, 1.0, 3)} "
+                f"| {_mm(f.rmse_m)} | {_mm(f.max_error_m)} | {verdict} |"
             )
     if len(lines) == 2:
         return ["No learner's greedy path was flown."]
     return [*lines, "", f"{marked} flight(s) marked."]
 
 
-def learning_table(summary: dict[str, Any]) -> list[str]:
+def learning_table(summary: Summary) -> list[str]:
     """Learned or rule? The learning-free rule's own roll-outs beside each tie-break learner's
     agreement with it, its network alone (δ = 0) and its greedy success at each probed δ."""
-    refs = summary["references"]
-    rows = [("rule", "rule only"), ("rule_memory", "rule + visit memory")]
-    if "mdp_planning" in refs:
-        gamma = refs["mdp_planning"]["gamma"]
-        rows.append(("mdp_planning", f"value iteration on the MDP's own rewards (γ {gamma:g})"))
-    rows = [(k, label) for k, label in rows if k in refs]
+    refs = summary.references
+    rows = [(refs.rule, "rule only"), (refs.rule_memory, "rule + visit memory")]
+    if refs.mdp_planning is not None:
+        gamma = refs.mdp_planning.gamma
+        label = f"value iteration on the MDP's own rewards (γ {gamma:g})"
+        rows.append((refs.mdp_planning, label))
+    found = [(r, label) for r, label in rows if r is not None]
     note: list[str] = []
-    if "rule" not in refs:
+    if refs.rule is None:
         note = ["This run did not record the rule's roll-out (written by an older uavnav)."]
-        if not rows:
+        if not found:
             return [*note, *planning_lines(summary)]
         note.append("")
     lines = [
@@ -140,20 +144,19 @@ def learning_table(summary: dict[str, Any]) -> list[str]:
         "| without learning | reaches goal | steps | waypoint length, cells |",
         "|---|---|---|---|",
     ]
-    for key, label in rows:
-        r = refs[key]
-        length = f"{r['length']:.2f}" if r.get("length") is not None else "–"
+    for r, label in found:
+        length = f"{r.length:.2f}" if r.length is not None else "–"
         lines.append(
-            f"| {label} | {'yes' if r['success'] else 'no (' + r['outcome'] + ')'} "
-            f"| {r['steps']} | {length} |"
+            f"| {label} | {'yes' if r.success else 'no (' + str(r.outcome) + ')'} "
+            f"| {r.steps} | {length} |"
         )
     lines += planning_lines(summary)
-    if "rule" not in refs:
+    if refs.rule is None:
         return lines
-    tied = {n: e for n, e in summary["learners"].items() if "rule_agreement" in e}
+    tied = {n: e for n, e in summary.learners.items() if e.learning_vs_rule}
     if not tied:
         return [*lines, "", "No learner of this run uses the tie-break."]
-    probes = [p["delta"] for p in next(iter(tied.values()))["delta_probe"]]
+    probes = [p.delta for p in next(iter(tied.values())).delta_probe or ()]
     lines += [
         "",
         "| tie-break learner (own δ) | greedy success % | moves as the rule % | same path as "
@@ -163,36 +166,36 @@ def learning_table(summary: dict[str, Any]) -> list[str]:
         "|" + "---|" * (6 + len(probes)),
     ]
     for name, e in tied.items():
-        same = sum(v == 1.0 for v in e["same_path_as_rule"]["values"])
-        probe = " | ".join(f"{100 * p['greedy_success']:.0f}" for p in e["delta_probe"])
+        same = sum(v == 1.0 for v in e.same_path_as_rule.values) if e.same_path_as_rule else 0
+        probe = " | ".join(f"{100 * p.greedy_success:.0f}" for p in e.delta_probe or ())
         lines.append(
-            f"| **{name}** (δ {e['tiebreak_delta']:g}) "
-            f"| {_est(e['greedy_success'], 0, 100, 'mean')} "
-            f"| {_est(e['rule_agreement'], 1, 100)} | {same}/{len(e['seeds'])} "
-            f"| {_est(e['learned_only_success'], 0, 100, 'mean')} "
-            f"| {_est(e['learned_only_steps'], 1)} | {probe} |"
+            f"| **{name}** (δ {e.tiebreak_delta:g}) "
+            f"| {_est(e.greedy_success, 0, 100, 'mean')} "
+            f"| {_est(e.rule_agreement, 1, 100)} | {same}/{len(e.seeds)} "
+            f"| {_est(e.learned_only_success, 0, 100, 'mean')} "
+            f"| {_est(e.learned_only_steps, 1)} | {probe} |"
         )
     return lines
 
 
-def planning_lines(summary: dict[str, Any]) -> list[str]:
+def planning_lines(summary: Summary) -> list[str]:
     """The verdict of the check against planning on the MDP's own rewards, under the table."""
-    checks = [c for c in summary["claims"] if "planning on the MDP's own rewards" in c["claim"]]
-    if "mdp_planning" not in summary["references"]:
+    checks = [c for c in summary.claims if "planning on the MDP's own rewards" in c.claim]
+    if summary.references.mdp_planning is None:
         return ["", "This run did not record planning on the MDP's own rewards (older uavnav)."]
-    return ["", *(f"**{c['text']}**" for c in checks)] if checks else []
+    return ["", *(f"**{c.text}**" for c in checks)] if checks else []
 
 
-def improvement_table(summary: dict[str, Any]) -> list[str]:
+def improvement_table(summary: Summary) -> list[str]:
     """P(proposed better than X) [95 % CI] on final return and on flown length."""
-    if not summary["proposed_vs"]:
+    if not summary.proposed_vs:
         return ["The run has no `proposed` learner, so no probability of improvement."]
     lines = [
         "| proposed vs | P(higher final return) | P(shorter flown path) |",
         "|---|---|---|",
     ]
-    for name, e in summary["proposed_vs"].items():
-        cells = [format_estimate(e[key]) for key in ("final_return", "flown_length_cells")]
+    for name, e in summary.proposed_vs.items():
+        cells = [format_estimate(e.final_return), format_estimate(e.flown_length_cells)]
         lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
     return lines
 
@@ -284,9 +287,9 @@ def _held_out_lines(root: Path, result: Any) -> list[str]:
     return lines
 
 
-def missing_lines(summary: dict[str, Any]) -> list[str]:
+def missing_lines(summary: Summary) -> list[str]:
     """One visible line per learner the run lists but did not finish (none when complete)."""
-    reasons = summary.get("missing_reasons", {})
+    reasons = summary.missing_reasons
     if not reasons:
         return []
     return [
@@ -298,19 +301,19 @@ def missing_lines(summary: dict[str, Any]) -> list[str]:
     ]
 
 
-def planning_reference(summary: dict[str, Any]) -> str:
+def planning_reference(summary: Summary) -> str:
     """The header's note on value iteration with the MDP's own rewards (empty when absent)."""
-    plan = summary["references"].get("mdp_planning")
+    plan = summary.references.mdp_planning
     if plan is None:
         return ""
-    reached = f"{plan['steps']} steps" if plan["success"] else f"never arrives ({plan['outcome']})"
+    reached = f"{plan.steps} steps" if plan.success else f"never arrives ({plan.outcome})"
     return f", value iteration on the MDP's own rewards (nothing learned) {reached}"
 
 
-def unknown_map_section(run: RunData, summary: dict[str, Any], conf: str) -> list[str]:
+def unknown_map_section(run: RunData, summary: Summary, conf: str) -> list[str]:
     """The map never seen: every learner and reference flown through the run's sensor (no
     lines for a run without one)."""
-    rows = summary["unknown_map"]
+    rows = summary.unknown_map
     if not rows:
         return []
     first = next(iter(run.unknown_map.values()))
@@ -335,10 +338,10 @@ def unknown_map_section(run: RunData, summary: dict[str, Any], conf: str) -> lis
 
 
 def render_markdown(
-    run: RunData, summary: dict[str, Any], figures: list[Path], animation: list[Path]
+    run: RunData, summary: Summary, figures: list[Path], animation: list[Path]
 ) -> str:
     """The report as markdown; images linked by path relative to the run folder."""
-    conf = f"{100 * summary['settings']['confidence']:.0f} %"
+    conf = f"{100 * summary.settings.confidence:.0f} %"
     out = [
         *_opening_lines(summary),
         *_result_sections(run, summary, conf),
@@ -351,34 +354,32 @@ def render_markdown(
     return "\n".join(out)
 
 
-def _opening_lines(summary: dict[str, Any]) -> list[str]:
+def _opening_lines(summary: Summary) -> list[str]:
     """The title, the map and its references, and the learners the run is missing."""
-    m = summary["map"]
+    m, refs = summary.map, summary.references
     return [
         f"# uavnav comparison on map '{m['name']}'",
         "",
         f"Map {m['shape'][0]}×{m['shape'][1]}×{m['shape'][2]} cells of "
         f"{m['cell_size'][0]} m, {100 * m['density']:.1f} % obstacles, start {m['start']}, "
-        f"goal {m['goal']}. References: A* {summary['references']['astar']['steps']} steps "
-        f"({summary['references']['astar']['length']:.2f} cells), any-angle "
-        f"{summary['references']['anyangle']['length']:.2f} cells"
-        + planning_reference(summary)
-        + ".",
+        f"goal {m['goal']}. References: A* {refs.astar.steps} steps "
+        f"({refs.astar.length:.2f} cells), any-angle "
+        f"{refs.anyangle.length:.2f} cells" + planning_reference(summary) + ".",
         "",
         *missing_lines(summary),
     ]
 
 
-def _result_sections(run: RunData, summary: dict[str, Any], conf: str) -> list[str]:
+def _result_sections(run: RunData, summary: Summary, conf: str) -> list[str]:
     """The tables: results per learner, the learners' cards, the unknown map, flight safety,
     learned or rule, and the probability that proposed beats each learner."""
-    s = summary["settings"]
+    s = summary.settings
     return [
         "## Results per learner",
         "",
         f"Each cell: interquartile mean over seeds [{conf} percentile bootstrap CI, "
-        f"{s['resamples']} resamples, seed {s['bootstrap_seed']}]. W is the success window "
-        f"({s['success_window']} episodes, or the run's length if shorter). Greedy success is "
+        f"{s.resamples} resamples, seed {s.bootstrap_seed}]. W is the success window "
+        f"({s.success_window} episodes, or the run's length if shorter). Greedy success is "
         "the mean over seeds (the share of seeds whose greedy roll-out reached the goal).",
         "",
         *learner_table(summary),
@@ -397,7 +398,7 @@ def _result_sections(run: RunData, summary: dict[str, Any], conf: str) -> list[s
         "Each greedy path flown as the run's flight config says (its disturbance included): "
         "the flown samples' closest approach to any obstacle cell, and the tracking error.",
         "",
-        *flight_table(summary),
+        *flight_table({name: e.flight_safety for name, e in summary.learners.items()}),
         "",
         "## Learned or rule?",
         "",
@@ -421,11 +422,11 @@ def _result_sections(run: RunData, summary: dict[str, Any], conf: str) -> list[s
     ]
 
 
-def _claim_lines(summary: dict[str, Any]) -> list[str]:
+def _claim_lines(summary: Summary) -> list[str]:
     """The paper's claims, each with its verdict, checked against this run."""
     out = ["## The paper's claims, checked against this run", ""]
-    for c in summary["claims"]:
-        out.append(f"- **{c['verdict']}** — *{c['claim']}*: {c['text']}")
+    for c in summary.claims:
+        out.append(f"- **{c.verdict}** — *{c.claim}*: {c.text}")
     return out
 
 
@@ -442,11 +443,11 @@ def _figure_lines(run: RunData, figures: list[Path], animation: list[Path]) -> l
     return out
 
 
-def _definition_lines(summary: dict[str, Any]) -> list[str]:
+def _definition_lines(summary: Summary) -> list[str]:
     """What each field of summary.json means."""
     out = ["## Definitions", ""]
     out += [f"- `{k}`: {v}" for k, v in DEFINITIONS.items()]
-    if summary["unknown_map"]:
+    if summary.unknown_map:
         out += [f"- `unknown_map.{k}`: {v}" for k, v in UNKNOWN_MAP_DEFINITIONS.items()]
     return out
 
@@ -483,7 +484,7 @@ def build_report(run_dir: str | Path, config: ReportConfig | None = None) -> Pat
     run = load_run(run_dir)
     held_out_section(run.root)  # refuse a malformed generalist.json before drawing
     summary = summarize_run(run, cfg)
-    write_text(run.root / "summary.json", json.dumps(summary, indent=2))
+    write_summary(run.root / "summary.json", summary)
     figures = write_figures(run, summary, run.root / "figures", cfg)
     animation = write_animation(run, run.root / "animation.gif", cfg)
     write_viewer(run, run.root / "viewer.html")

@@ -15,10 +15,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from scipy import stats as sps
+
+from uavnav.records.summary_file import Interval
 
 Aggregate = Literal["iqm", "mean"]
 
@@ -33,24 +35,25 @@ class Estimate:
     n: int
     """Number of runs (seeds) behind the estimate; 0 means no data (all fields NaN)."""
 
-    def as_dict(self) -> dict[str, float | int | None]:
+    def as_interval(self) -> Interval:
+        """The estimate as summary.json's record (NaN as None)."""
+
         def clean(v: float) -> float | None:
             return None if np.isnan(v) else float(v)
 
-        return {
-            "value": clean(self.value),
-            "low": clean(self.low),
-            "high": clean(self.high),
-            "n": self.n,
-        }
+        return Interval(clean(self.value), clean(self.low), clean(self.high), self.n)
+
+    def as_dict(self) -> dict[str, float | int | None]:
+        """:meth:`as_interval` as JSON-ready data."""
+        return self.as_interval().to_json()
 
 
-def format_estimate(est: dict[str, Any], digits: int = 2, scale: float = 1.0) -> str:
-    """An :meth:`Estimate.as_dict` as ``value [low, high]`` times ``scale``, ``n/a`` without
-    data: the one way the report's tables and claim sentences write an estimate."""
-    if est["value"] is None:
+def format_estimate(est: Interval, digits: int = 2, scale: float = 1.0) -> str:
+    """An interval as ``value [low, high]`` times ``scale``, ``n/a`` without data: the one way
+    the report's tables and claim sentences write an estimate."""
+    if est.value is None or est.low is None or est.high is None:
         return "n/a"
-    v, lo, hi = (scale * est[k] for k in ("value", "low", "high"))
+    v, lo, hi = (scale * x for x in (est.value, est.low, est.high))
     return f"{v:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 

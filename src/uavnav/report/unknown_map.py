@@ -8,12 +8,11 @@ with the TRUE map and replans; and the decision time's mean and max over every d
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from uavnav.plan.navigators import REFERENCE_NAMES
 from uavnav.records.navigate_file import NavigateFile
+from uavnav.records.summary_file import MeanEstimate, UnknownMapRow
 from uavnav.report import stats
 from uavnav.report.config import ReportConfig
 
@@ -27,42 +26,42 @@ UNKNOWN_MAP_DEFINITIONS = {
 }
 
 
-def _estimate(values: list[float], config: ReportConfig) -> dict[str, Any]:
+def _estimate(values: list[float], config: ReportConfig) -> MeanEstimate:
     arr = np.asarray(values, dtype=float)
-    return {
-        "values": [None if np.isnan(v) else float(v) for v in arr],
-        "mean": stats.interval_estimate(
+    return MeanEstimate(
+        values=tuple(None if np.isnan(v) else float(v) for v in arr),
+        mean=stats.interval_estimate(
             arr,
             "mean",
             resamples=config.resamples,
             confidence=config.confidence,
             seed=config.bootstrap_seed,
-        ).as_dict(),
-    }
+        ).as_interval(),
+    )
 
 
-def summarize_row(data: NavigateFile, config: ReportConfig) -> dict[str, Any]:
-    """One row's numbers (JSON-ready) from its navigate.json record."""
+def summarize_row(data: NavigateFile, config: ReportConfig) -> UnknownMapRow:
+    """One row's numbers from its navigate.json record."""
     eps = data.episodes
     ratio = [e.steps_over_oracle if e.success else float("nan") for e in eps]
     means = [e.decision_ms.mean for e in eps if e.decision_ms.mean is not None]
     peaks = [e.decision_ms.max for e in eps if e.decision_ms.max is not None]
-    return {
-        "learned": bool(data.learned or False),
-        "seeds": [e.seed for e in eps],
-        "outcomes": [e.outcome for e in eps],
-        "success": _estimate([float(e.success) for e in eps], config),
-        "steps_over_oracle": _estimate(ratio, config),
-        "collisions": _estimate([float(e.collisions) for e in eps], config),
-        "replans": _estimate([float(e.replans) for e in eps], config),
-        "decision_ms_mean": float(np.mean(means)) if means else None,
-        "decision_ms_max": max(peaks, default=None),
-    }
+    return UnknownMapRow(
+        learned=bool(data.learned or False),
+        seeds=tuple(e.seed for e in eps),
+        outcomes=tuple(e.outcome for e in eps),
+        success=_estimate([float(e.success) for e in eps], config),
+        steps_over_oracle=_estimate(ratio, config),
+        collisions=_estimate([float(e.collisions) for e in eps], config),
+        replans=_estimate([float(e.replans) for e in eps], config),
+        decision_ms_mean=float(np.mean(means)) if means else None,
+        decision_ms_max=max(peaks, default=None),
+    )
 
 
 def summarize_rows(
     rows: dict[str, NavigateFile], learners: list[str], config: ReportConfig
-) -> dict[str, Any]:
+) -> dict[str, UnknownMapRow]:
     """Every row, the learners in ``learners``' order first, then the references."""
     rest = sorted((n for n in rows if n not in learners), key=_reference_rank)
     order = [n for n in learners if n in rows] + rest
@@ -73,7 +72,7 @@ def _reference_rank(name: str) -> tuple[int, str]:
     return (REFERENCE_NAMES.index(name) if name in REFERENCE_NAMES else len(REFERENCE_NAMES), name)
 
 
-def unknown_map_table(unknown: dict[str, Any], conf: str) -> list[str]:
+def unknown_map_table(unknown: dict[str, UnknownMapRow], conf: str) -> list[str]:
     """The markdown table of :func:`summarize_rows` (no lines without a sensor)."""
     if not unknown:
         return []
@@ -83,15 +82,15 @@ def unknown_map_table(unknown: dict[str, Any], conf: str) -> list[str]:
         "|" + "---|" * 8,
     ]
     for name, r in unknown.items():
-        label = f"**{name}**" if r["learned"] else name
-        mean, peak = r["decision_ms_mean"], r["decision_ms_max"]
-        ms = "n/a" if mean is None else f"{mean:.2f} / {peak:.2f}"
-        outcomes = ", ".join(f"{r['outcomes'].count(o)} {o}" for o in sorted(set(r["outcomes"])))
+        label = f"**{name}**" if r.learned else name
+        mean, peak = r.decision_ms_mean, r.decision_ms_max
+        ms = "n/a" if mean is None or peak is None else f"{mean:.2f} / {peak:.2f}"
+        outcomes = ", ".join(f"{r.outcomes.count(o)} {o}" for o in sorted(set(r.outcomes)))
         lines.append(
-            f"| {label} | {len(r['seeds'])} "
-            f"| {stats.format_estimate(r['success']['mean'], 0, 100)} "
-            f"| {stats.format_estimate(r['steps_over_oracle']['mean'], 3)} "
-            f"| {stats.format_estimate(r['collisions']['mean'], 2)} "
-            f"| {stats.format_estimate(r['replans']['mean'], 1)} | {ms} | {outcomes} |"
+            f"| {label} | {len(r.seeds)} "
+            f"| {stats.format_estimate(r.success.mean, 0, 100)} "
+            f"| {stats.format_estimate(r.steps_over_oracle.mean, 3)} "
+            f"| {stats.format_estimate(r.collisions.mean, 2)} "
+            f"| {stats.format_estimate(r.replans.mean, 1)} | {ms} | {outcomes} |"
         )
     return lines
