@@ -53,7 +53,7 @@ def test_the_record_holds_the_file_s_quantities() -> None:
     assert dqn.seeds == (0, 1) and dqn.episodes == (30, 30) and dqn.window == (10, 10)
     assert dqn.episodes_to_full_success.values == (27.0, 24.0)
     assert isinstance(dqn.card, LearnerCard) and dqn.card.learned_parameters == 4806
-    assert dqn.rule_agreement is None and not dqn.learning_vs_rule
+    assert dqn.rule_agreement is None and not dqn.has_learning_vs_rule
     assert record.references.astar.steps == 9 and record.references.rule is None
     plan = record.references.mdp_planning
     assert plan is not None and (plan.gamma, plan.sweeps, plan.converged) == (0.99, 12, True)
@@ -65,11 +65,11 @@ def test_the_record_holds_the_file_s_quantities() -> None:
 def test_a_tie_break_learner_holds_the_learned_or_rule_numbers() -> None:
     record = read_summary(FIXTURES / "summary_tiebreak.json")
     proposed = record.learners["proposed"]
-    assert proposed.learning_vs_rule and proposed.tiebreak_delta == 1.0
+    assert proposed.has_learning_vs_rule and proposed.tiebreak_delta == 1.0
     assert proposed.same_path_as_rule is not None and len(proposed.same_path_as_rule.values) == 3
     assert [p.delta for p in proposed.delta_probe or ()] == [0.0, 0.5, 1.0, 5.0, 20.0]
     assert record.references.rule is not None and record.references.rule_memory is not None
-    assert not record.learners["dqn"].learning_vs_rule
+    assert not record.learners["dqn"].has_learning_vs_rule
 
 
 def test_the_rows_on_the_map_never_seen_are_records() -> None:

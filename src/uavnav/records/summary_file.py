@@ -251,7 +251,7 @@ class LearnerSummary:
     delta_probe: tuple[DeltaProbeSummary, ...] | None = None
 
     @property
-    def learning_vs_rule(self) -> bool:
+    def has_learning_vs_rule(self) -> bool:
         """Whether the entry holds the learning-vs-rule numbers (a tie-break learner's)."""
         return self.rule_agreement is not None
 
@@ -270,7 +270,7 @@ class LearnerSummary:
             "tracking_rmse_m": self.tracking_rmse_m.to_json(),
             "flight_safety": [f.to_json() for f in self.flight_safety],
         }
-        if self.learning_vs_rule:
+        if self.has_learning_vs_rule:
             out["tiebreak_delta"] = self.tiebreak_delta
             for key in LEARNING_VS_RULE_KEYS[1:-1]:
                 out[key] = getattr(self, key).to_json()

@@ -153,7 +153,7 @@ def learning_table(summary: Summary) -> list[str]:
     lines += planning_lines(summary)
     if refs.rule is None:
         return lines
-    tied = {n: e for n, e in summary.learners.items() if e.learning_vs_rule}
+    tied = {n: e for n, e in summary.learners.items() if e.has_learning_vs_rule}
     if not tied:
         return [*lines, "", "No learner of this run uses the tie-break."]
     probes = [p.delta for p in next(iter(tied.values())).delta_probe or ()]
