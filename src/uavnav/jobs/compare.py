@@ -37,6 +37,7 @@ from uavnav.mdp.observations import ObservationConfig
 from uavnav.mdp.sensor import SensorConfig
 from uavnav.records.eval_file import EvalFile, read_eval
 from uavnav.records.flight_file import FlightRecord, write_compare_flights
+from uavnav.records.progress_file import read_episodes_done
 from uavnav.records.references_file import (
     MdpPlanningReference,
     PlannerReference,
@@ -350,22 +351,11 @@ def train_in_workers(
                 args=(grid, cfg, folder),
                 cost=training_cost(cfg),
                 total=cfg.episodes,
-                done=_episodes_done(folder),
+                done=read_episodes_done(folder) or 0,
             )
         )
     if len(jobs) > 1:
         run_jobs(jobs, workers, progress=progress, desc="learners")
-
-
-def _episodes_done(folder: Path) -> int:
-    import json
-
-    try:
-        return int(
-            json.loads((folder / "checkpoints" / "progress.json").read_text())["episodes_done"]
-        )
-    except (OSError, ValueError, KeyError, TypeError):
-        return 0
 
 
 def compare(

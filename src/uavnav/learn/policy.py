@@ -31,6 +31,7 @@ from uavnav.learn.train import make_train
 from uavnav.maps.generate import generate
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.observations import ObservationConfig
+from uavnav.records.progress_file import read_episodes_done
 
 
 @dataclass(frozen=True)
@@ -82,19 +83,6 @@ def read_run_config(path: Path, cls: type[Any]) -> Any:
         raise RunFolderError(text if str(path) in text else f"{path}: {text}") from exc
 
 
-def _episodes_done(run: Path) -> int | None:
-    """Episodes every seed has finished, as ``checkpoints/progress.json`` records (None: no
-    readable record)."""
-    path = run / "checkpoints" / "progress.json"
-    if not path.is_file():
-        return None
-    try:
-        done = json.loads(path.read_text()).get("episodes_done")
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
-        return None
-    return done if isinstance(done, int) else None
-
-
 #: The file each kind of run writes last, after its final checkpoint: its presence marks a run
 #: trained to the end (a killed run resumes with the command beside it).
 FINISHED_MARKERS: dict[str, tuple[str, str]] = {
@@ -123,7 +111,7 @@ def require_finished(run: str | Path, kind: str, episodes: int) -> None:
     fewer than ``episodes`` episodes."""
     run = Path(run)
     marker, _ = FINISHED_MARKERS[kind]
-    done = _episodes_done(run)
+    done = read_episodes_done(run)
     if not (run / marker).is_file():
         raise _unfinished(run, kind, done, episodes, f"it has no {marker}")
     if done is not None and done < episodes:

@@ -9,7 +9,6 @@ before any figure is drawn.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -19,6 +18,7 @@ from uavnav.maps import GridMap
 from uavnav.records.eval_file import read_eval
 from uavnav.records.flight_file import read_flights
 from uavnav.records.json_file import parse_whole, read_json
+from uavnav.records.progress_file import read_episodes_done
 from uavnav.records.references_file import read_references
 from uavnav.report.read_files import (
     read_learner_config,
@@ -45,21 +45,11 @@ def _learner_episodes(folder: Path) -> int | None:
     return episodes
 
 
-def _episodes_done(folder: Path) -> int | None:
-    """What ``checkpoints/progress.json`` records (None: no readable record)."""
-    path = folder / "checkpoints" / "progress.json"
-    try:
-        done = json.loads(path.read_text()).get("episodes_done")
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
-        return None
-    return done if isinstance(done, int) else None
-
-
 def unfinished_reason(folder: Path) -> str:
     """Why a learner's folder (``train/<variant>``, without ``eval.json``) is not reportable."""
     if not folder.is_dir():
         return "not trained to the end: not started"
-    done = _episodes_done(folder)
+    done = read_episodes_done(folder)
     try:
         episodes = _learner_episodes(folder)
     except RunFolderError:
