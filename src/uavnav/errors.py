@@ -12,6 +12,13 @@ def error_detail(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def first_few(names: list[str], shown: int = 5) -> str:
+    """``names`` for a message: the first ``shown``, then how many more (a folder of 10,000
+    foreign files must not make a 10,000-name error line)."""
+    more = len(names) - shown
+    return ", ".join(names[:shown]) + (f" and {more} more" if more > 0 else "")
+
+
 class UavnavError(ValueError):
     """Base class of every error caused by user input (map, config, path, export)."""
 

@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 from uavnav import __version__
-from uavnav.errors import RunFolderError, UavnavError, error_detail
+from uavnav.errors import RunFolderError, UavnavError, error_detail, first_few
 from uavnav.io import write_json, write_text
 
 if TYPE_CHECKING:
@@ -237,11 +237,9 @@ def _check_clearable(out: Path, kind: str) -> None:
         and not _is_temporary(p.name, ours)
     )
     if foreign:
-        shown = ", ".join(foreign[:5]) + (
-            f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""
-        )
         raise RunFolderError(
-            f"--force refuses to empty {out}: it holds files no {kind} run writes ({shown}); "
+            f"--force refuses to empty {out}: it holds files no {kind} run writes "
+            f"({first_few(foreign)}); "
             "move them or choose another --out"
         )
 

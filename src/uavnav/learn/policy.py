@@ -19,7 +19,7 @@ import numpy as np
 from uavnav import __version__
 from uavnav.config.convert import from_dict, missing_fields
 from uavnav.config.user_files import read_yaml
-from uavnav.errors import ConfigError, MapError, RunFolderError
+from uavnav.errors import ConfigError, MapError, RunFolderError, first_few
 from uavnav.learn.bank import map_bank
 from uavnav.learn.checkpoint import load_state
 from uavnav.learn.config import TrainConfig
@@ -68,12 +68,9 @@ def read_run_config(path: Path, cls: type[Any]) -> Any:
         config = from_dict(cls, data)  # an unknown key or a bad value is named first
         missing = missing_fields(cls, data)
         if missing:
-            shown = ", ".join(missing[:5]) + (
-                f" and {len(missing) - 5} more" if len(missing) > 5 else ""
-            )
             raise RunFolderError(
-                f"{path} lacks {shown} (the run wrote every field, so the file was cut short or "
-                "edited); the run folder is damaged"
+                f"{path} lacks {first_few(missing)} (the run wrote every field, so the file was "
+                "cut short or edited); the run folder is damaged"
             )
         return config
     except (UnicodeDecodeError, OSError) as exc:
