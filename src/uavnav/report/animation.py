@@ -178,11 +178,17 @@ def _one_palette(frames: list[Image.Image]) -> list[Image.Image]:
 
 
 def _write_mp4(frames: list[Image.Image], path: Path, fps: int) -> None:
-    """The frames as H.264 through ffmpeg's standard input (raw RGB)."""
+    """The frames as H.264 through ffmpeg's standard input (raw RGB), one frame at a time: the
+    frames are not copied into one buffer (150 frames at 512 × 416 would be 96 MB more)."""
     width, height = frames[0].size
     command = ["ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24"]
     command += ["-s", f"{width}x{height}", "-r", str(fps), "-i", "-", "-f", "mp4"]
     command += ["-vcodec", "libx264", "-pix_fmt", "yuv420p", "-b:v", "900k"]
     command += ["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(path)]
-    data = b"".join(frame.tobytes() for frame in frames)
-    subprocess.run(command, input=data, check=True)
+    with subprocess.Popen(command, stdin=subprocess.PIPE) as ffmpeg:
+        assert ffmpeg.stdin is not None
+        for frame in frames:
+            ffmpeg.stdin.write(frame.tobytes())
+        ffmpeg.stdin.close()
+    if ffmpeg.returncode:
+        raise subprocess.CalledProcessError(ffmpeg.returncode, command)
