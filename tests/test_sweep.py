@@ -13,7 +13,7 @@ import yaml
 
 from uavnav.errors import ConfigError, MapError, RunFolderError
 from uavnav.jobs.sweep import load_sweep, parse_sweep, run_sweep, sweep_cells
-from uavnav.jobs.sweep_ray import ray_available
+from uavnav.jobs.sweep_ray import ray_available  # noqa: F401  (the skipif conditions below)
 from uavnav.maps.generate import RandomMapConfig, generate
 
 TINY_SET = [
@@ -127,7 +127,7 @@ def test_tiny_sweep_end_to_end_and_resume(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not ray_available(), reason="ray[tune] (uavnav[ray] extra) is not installed")
+@pytest.mark.skipif("not ray_available()", reason="ray[tune] (uavnav[ray] extra) is not installed")
 def test_tiny_sweep_on_local_ray_gives_the_same_table(tmp_path: Path) -> None:
     config = _tiny_sweep_file(tmp_path)
     local = run_sweep(load_sweep(config), tmp_path / "local")
@@ -137,7 +137,7 @@ def test_tiny_sweep_on_local_ray_gives_the_same_table(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not ray_available(), reason="ray[tune] (uavnav[ray] extra) is not installed")
+@pytest.mark.skipif("not ray_available()", reason="ray[tune] (uavnav[ray] extra) is not installed")
 def test_a_killed_ray_sweep_is_restored_and_gives_the_same_table(tmp_path: Path) -> None:
     # Kill the whole sweep (driver and its local Ray cluster) once a first cell has finished
     # and Tune has saved a restorable experiment; rerunning restores it (Tuner.restore) and the
