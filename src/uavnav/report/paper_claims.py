@@ -6,12 +6,15 @@ per-learner estimates (:mod:`uavnav.report.learner_estimates`), so the report ne
 verdict without the numbers behind it. :func:`learned_claim` is uavnav's own check of the claim:
 whether proposed's path is learned or the learning-free rule's; :func:`planning_claims` whether
 proposed-plus, a planner that learns what cells pay, does better than planning with the MDP's own
-rewards and nothing learned.
+rewards and nothing learned; :func:`unknown_map_claims` whether a learned navigator beats D* Lite
+on the map never seen.
 """
 
 from __future__ import annotations
 
-from uavnav.records.summary_file import Claim, LearnerSummary
+import math
+
+from uavnav.records.summary_file import Claim, LearnerSummary, UnknownMapRow
 from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.style import PAPER_LEARNERS
@@ -239,3 +242,62 @@ def planning_claims(run: RunData, learners: dict[str, LearnerSummary]) -> list[C
         + ("the learned planner does better." if better else f"{NOTHING_ADDED}.")
     )
     return [_claim(claim, "agrees" if better else "disagrees", text)]
+
+
+#: What a learned navigator must gain over D* Lite on the map never seen to beat it: points of
+#: success, or (at no lower success) this share fewer steps over the oracle's.
+BEAT_POINTS = 5.0
+BEAT_STEPS = 0.05
+#: The check's claim, as summary.json and the report's claim list name it.
+UNKNOWN_MAP_CLAIM = "a learned navigator beats D* Lite on the map never seen (uavnav check)"
+
+
+def _row_rank(row: UnknownMapRow) -> tuple[float, float, float]:
+    """Higher is better: success, then fewer steps over the oracle's, then fewer collisions."""
+    steps = row.steps_over_oracle.mean.value
+    return (
+        row.success.mean.value or 0.0,
+        -(steps if steps is not None else math.inf),
+        -(row.collisions.mean.value or 0.0),
+    )
+
+
+def _row_words(name: str, row: UnknownMapRow) -> str:
+    return (
+        f"{name} arrives on {format_estimate(row.success.mean, 0, 100)} % of seeds, "
+        f"in {format_estimate(row.steps_over_oracle.mean, 2)} × the oracle's steps, with "
+        f"{format_estimate(row.collisions.mean, 2)} collisions a seed"
+    )
+
+
+def unknown_map_claims(rows: dict[str, UnknownMapRow]) -> list[Claim]:
+    """uavnav's check on the map never seen (none without a sensor or a learned row): does the
+    best learned row beat D* Lite (unknown cells free) by :data:`BEAT_POINTS` points of
+    success, or by :data:`BEAT_STEPS` fewer steps over the oracle's at no lower success? Means
+    over the run's seeds; D* Lite winning is said as plainly as a learner winning."""
+    learned = {n: r for n, r in rows.items() if r.learned}
+    if not learned:
+        return []
+    claim = UNKNOWN_MAP_CLAIM
+    dstar = rows.get("dstar-lite")
+    if dstar is None or dstar.success.mean.value is None:
+        return [_claim(claim, "inconclusive", "The run has no D* Lite row to compare with.")]
+    name, best = max(learned.items(), key=lambda item: _row_rank(item[1]))
+    points = 100 * ((best.success.mean.value or 0.0) - dstar.success.mean.value)
+    mine, theirs = best.steps_over_oracle.mean.value, dstar.steps_over_oracle.mean.value
+    fewer = mine is not None and theirs is not None and mine <= (1 - BEAT_STEPS) * theirs
+    beats = points >= BEAT_POINTS or (points >= 0 and fewer)
+    margin = f"{points:+.0f} points of success"
+    if mine is not None and theirs is not None:
+        margin += f", {100 * (mine / theirs - 1):+.0f} % steps over the oracle's"
+    verdict = (
+        "the learned navigator beats D* Lite"
+        if beats
+        else f"D* Lite is not beaten (asked: ≥ {BEAT_POINTS:g} points of success, or "
+        f"≥ {100 * BEAT_STEPS:g} % fewer steps at no lower success)"
+    )
+    text = (
+        f"The best learned row: {_row_words(name, best)}; {_row_words('D* Lite', dstar)}: "
+        f"{margin}, so {verdict}."
+    )
+    return [_claim(claim, "agrees" if beats else "disagrees", text)]

@@ -20,6 +20,7 @@ from uavnav.report.figures import write_figures
 from uavnav.report.learner_estimates import DEFINITIONS
 from uavnav.report.load_run import RESUME_HINT, load_run
 from uavnav.report.markdown import to_html
+from uavnav.report.paper_claims import UNKNOWN_MAP_CLAIM
 from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.summary import summarize_run
@@ -330,6 +331,7 @@ def unknown_map_section(run: RunData, summary: Summary, conf: str) -> list[str]:
         f"[{conf} percentile bootstrap CI].",
         "",
         *unknown_map_table(rows, conf),
+        *(f"\n**{c.text}**" for c in summary.claims if c.claim == UNKNOWN_MAP_CLAIM),
         "",
         "What each row's first seed believed, step by step, beside the true map and its path: "
         "[viewer_unknown.html](viewer_unknown.html)",

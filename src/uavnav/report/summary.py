@@ -26,7 +26,7 @@ from uavnav.records.summary_file import (
 from uavnav.report.config import ReportConfig
 from uavnav.report.learner_estimates import DEFINITIONS, compare_proposed, summarize_learner
 from uavnav.report.load_run import load_run
-from uavnav.report.paper_claims import check_claims, planning_claims
+from uavnav.report.paper_claims import check_claims, planning_claims, unknown_map_claims
 from uavnav.report.run_data import RunData
 from uavnav.report.unknown_map import summarize_rows
 
@@ -46,6 +46,7 @@ def summarize_run(run: RunData, config: ReportConfig | None = None) -> Summary:
         )
         for name, lr in run.learners.items()
     }
+    unknown_map = summarize_rows(run.unknown_map, list(run.learners), config)
     return Summary(
         run_dir=str(run.root),
         map=run.grid.describe(),
@@ -59,11 +60,15 @@ def summarize_run(run: RunData, config: ReportConfig | None = None) -> Summary:
         definitions=DEFINITIONS,
         references=summary_references(run),
         learners=learners,
-        unknown_map=summarize_rows(run.unknown_map, list(run.learners), config),
+        unknown_map=unknown_map,
         missing=tuple(run.missing),
         missing_reasons=dict(run.missing),
         proposed_vs=compare_proposed(learners, config),
-        claims=(*check_claims(run, learners), *planning_claims(run, learners)),
+        claims=(
+            *check_claims(run, learners),
+            *planning_claims(run, learners),
+            *unknown_map_claims(unknown_map),
+        ),
     )
 
 
