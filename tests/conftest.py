@@ -58,8 +58,8 @@ def pytest_unconfigure() -> None:
 #: first: with ``--dist loadfile`` on two workers a file starts only when a worker is free, so a
 #: long file started last would leave the other worker idle while it runs.
 LONGEST_FIRST = (
-    "tests/test_sweep.py",
-    "tests/e2e/",
+    "tests/jobs/test_sweep.py",
+    "tests/jobs/test_compare",
     "tests/maps/test_fuzz.py",
     "tests/learn/test_memory_at_scale.py",
 )
