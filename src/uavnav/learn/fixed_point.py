@@ -14,9 +14,15 @@ not their length ("fast sweeping", Zhao 2005):
   the plane just updated before it (Gauss–Seidel), the other moves from the values at the start
   of the pass (Jacobi). Along the pass a value then crosses the whole grid at once. The update
   of a plane is ``W_i = max(a_i, r_i + g_i·W_{i−1})`` (``a_i`` the best of the other moves,
-  entered), one :func:`jax.lax.scan` over the planes. (The maps ``x ↦ max(a, b + g·x)``
-  compose, so :func:`jax.lax.associative_scan` could do a pass in log depth; on the CPU at
-  60×60×30 it was measured 2× slower than the scan for one pass, 12× for a round of six.)
+  entered), one :func:`jax.lax.scan` over the planes. A pass runs on V laid out with its axis
+  leading (the scan's own axis): V is transposed once per axis, both passes along it work in
+  that layout, and r, g and the border mask are laid out once per solve, not moved per pass
+  (the same arithmetic per cell as moving every array per pass, so the same values bit for
+  bit, and 1.3× faster at 60×60×30). (Measured and not taken, on the CPU at 60×60×30: the
+  scan's ``unroll`` = 2, 4, 8 — the same values, 1.5–2.5× slower; ``unroll`` over all planes —
+  2.5–5× slower and 50 s to compile; :func:`jax.lax.associative_scan` of the maps
+  ``x ↦ max(a, b + g·x)``, which compose, a pass in log depth — 2× slower than the scan for
+  one pass, 12× for a round of six.)
 - a **round** is the six passes (each axis forwards and backwards); rounds repeat in a
   :func:`jax.lax.while_loop` until no value changes by more than the tolerance, or the cap;
 - the start is a **lower bound** of the fixed point: per cell the best of bouncing forever
@@ -90,33 +96,36 @@ def _neighbour(x: jax.Array, axis: int, step: int, fill: float) -> jax.Array:
     return jax.lax.slice_in_dim(padded, start, start + n, axis=axis)
 
 
+def pass_order(axis: int, ndim: int) -> tuple[int, ...]:
+    """The axes of the layout a pass along ``axis`` runs in: ``axis`` first, the others in order."""
+    return (axis, *(a for a in range(ndim) if a != axis))
+
+
 def _pass(
     value: jax.Array,
     reward: jax.Array,
     gain: jax.Array,
     off: jax.Array,
-    axis: int,
     step: int,
 ) -> jax.Array:
-    """One Gauss–Seidel pass along ``axis`` in direction ``step``: V after it. ``off`` is the
-    off-grid move's Q per cell (NO_MOVE where none leaves the grid)."""
+    """One Gauss–Seidel pass along the leading axis in direction ``step``: V after it, in the
+    layout of ``value`` (that of ``reward``, ``gain`` and ``off`` too: :func:`pass_order`).
+    ``off`` is the off-grid move's Q per cell (NO_MOVE where none leaves the grid)."""
     entry = reward + gain * value
     others = off
     for ax in range(value.ndim):
         for s in (1, -1):
-            if ax == axis and s == -step:
+            if ax == 0 and s == -step:
                 continue  # the move back along the pass: from the plane just updated
             others = jnp.maximum(others, _neighbour(entry, ax, s, NO_MOVE))
     best_entry = reward + gain * others
-    planes = tuple(jnp.moveaxis(x, axis, 0) for x in (best_entry, reward, gain, others))
 
     def plane(before: jax.Array, x: tuple[jax.Array, ...]) -> tuple[jax.Array, jax.Array]:
         best_entry, r, g, others = x  # ``before``: W of the plane just updated (NO_MOVE: none)
         return jnp.maximum(best_entry, r + g * before), jnp.maximum(others, before)
 
-    first = jnp.full(planes[0].shape[1:], NO_MOVE, jnp.float32)
-    _, new = jax.lax.scan(plane, first, planes, reverse=step < 0)
-    return jnp.moveaxis(new, 0, axis)
+    first = jnp.full(value.shape[1:], NO_MOVE, jnp.float32)
+    return jax.lax.scan(plane, first, (best_entry, reward, gain, others), reverse=step < 0)[1]
 
 
 def solve(
@@ -136,13 +145,17 @@ def solve(
     episode ends (``stay``)."""
     reward = reward.astype(jnp.float32)
     gain = (gamma * carry).astype(jnp.float32)
+    orders = [pass_order(axis, reward.ndim) for axis in range(reward.ndim)]
     border = border_mask(reward.shape)
+    laid = [tuple(jnp.transpose(x, order) for x in (reward, gain, border)) for order in orders]
 
     def one_round(value: jax.Array) -> jax.Array:
-        for axis in range(value.ndim):
+        for order, (r, g, edge) in zip(orders, laid, strict=True):
+            value = jnp.transpose(value, order)  # the pass's axis leading
             for step in (1, -1):
-                off = jnp.where(border, _off_grid(stay, gamma, stays, value), NO_MOVE)
-                value = _pass(value, reward, gain, off, axis, step)
+                off = jnp.where(edge, _off_grid(stay, gamma, stays, value), NO_MOVE)
+                value = _pass(value, r, g, off, step)
+            value = jnp.transpose(value, tuple(order.index(a) for a in range(value.ndim)))
         return value
 
     def go_on(state: tuple[jax.Array, jax.Array, jax.Array]) -> jax.Array:

@@ -1,0 +1,85 @@
+"""The converged solver's passes run on V laid out with the pass's axis leading
+(:func:`uavnav.learn.fixed_point.pass_order`): the same arithmetic per cell as a pass that moves
+every array's axis to the front and back again, so the same values bit for bit."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from uavnav.learn.fixed_point import (
+    NO_MOVE,
+    _neighbour,
+    _off_grid,
+    border_mask,
+    lower_bound,
+    solve,
+)
+
+
+def _reference_pass(value, reward, gain, off, axis: int, step: int) -> jax.Array:
+    """The pass as first written: along ``axis`` of the grid's own layout, every array's axis
+    moved to the front for the scan and back."""
+    entry = reward + gain * value
+    others = off
+    for ax in range(value.ndim):
+        for s in (1, -1):
+            if ax == axis and s == -step:
+                continue
+            others = jnp.maximum(others, _neighbour(entry, ax, s, NO_MOVE))
+    best_entry = reward + gain * others
+    planes = tuple(jnp.moveaxis(x, axis, 0) for x in (best_entry, reward, gain, others))
+
+    def plane(before, x):
+        best_entry, r, g, others = x
+        return jnp.maximum(best_entry, r + g * before), jnp.maximum(others, before)
+
+    first = jnp.full(planes[0].shape[1:], NO_MOVE, jnp.float32)
+    _, new = jax.lax.scan(plane, first, planes, reverse=step < 0)
+    return jnp.moveaxis(new, 0, axis)
+
+
+def _reference_solve(reward, carry, stay, gamma, stays, tolerance, max_rounds):
+    """:func:`solve` with :func:`_reference_pass`."""
+    reward = reward.astype(jnp.float32)
+    gain = (gamma * carry).astype(jnp.float32)
+    border = border_mask(reward.shape)
+
+    def body(state):
+        value, rounds, _ = state
+        new = value
+        for axis in range(value.ndim):
+            for step in (1, -1):
+                off = jnp.where(border, _off_grid(stay, gamma, stays, new), NO_MOVE)
+                new = _reference_pass(new, reward, gain, off, axis, step)
+        return new, rounds + 1, jnp.max(jnp.abs(new - value))
+
+    def go_on(state):
+        return (state[1] < max_rounds) & (state[2] > tolerance)
+
+    start = lower_bound(reward, gain, stay, gamma, stays)
+    state = (start, jnp.int32(0), jnp.float32(jnp.inf))
+    return jax.lax.while_loop(go_on, body, state)
+
+
+@pytest.mark.parametrize(
+    ("seed", "shape", "stays"),
+    [(0, (9, 7, 5), True), (1, (6, 11, 4), False), (2, (5, 5, 13), True), (3, (8, 3, 6), False)],
+)
+def test_leading_axis_passes_equal_the_moved_axis_reference_bit_for_bit(seed, shape, stays):
+    """Random rewards with obstacles (−115 and κ 0.3) and a goal, uneven grid sides, off-grid
+    moves staying or ending: the solved values, the rounds and the last change are equal."""
+    rng = np.random.default_rng(seed)
+    wall = rng.random(shape) < 0.2
+    reward = np.where(wall, -115.0, rng.normal(1.2, 0.3, shape)).astype(np.float32)
+    carry = np.where(wall, 0.3, rng.uniform(0.9, 0.98, shape)).astype(np.float32)
+    goal = tuple(int(rng.integers(n)) for n in shape)
+    reward[goal], carry[goal] = 60.0, 0.43
+    args = (jnp.asarray(reward), jnp.asarray(carry), jnp.float32(-1.0), 0.99, stays, 1e-4, 64)
+    got = jax.jit(solve, static_argnums=(3, 4, 5, 6))(*args)
+    want = jax.jit(_reference_solve, static_argnums=(3, 4, 5, 6))(*args)
+    assert int(got.rounds) == int(want[1]) > 1
+    assert bool(jnp.array_equal(got.value, want[0]))
+    assert bool(jnp.array_equal(got.change, want[2]))
