@@ -18,11 +18,11 @@ not their length ("fast sweeping", Zhao 2005):
   leading (the scan's own axis): V is transposed once per axis, both passes along it work in
   that layout, and r, g and the border mask are laid out once per solve, not moved per pass
   (the same arithmetic per cell as moving every array per pass, so the same values bit for
-  bit, and 1.3× faster at 60×60×30). (Measured and not taken, on the CPU at 60×60×30: the
-  scan's ``unroll`` = 2, 4, 8 — the same values, 1.5–2.5× slower; ``unroll`` over all planes —
-  2.5–5× slower and 50 s to compile; :func:`jax.lax.associative_scan` of the maps
-  ``x ↦ max(a, b + g·x)``, which compose, a pass in log depth — 2× slower than the scan for
-  one pass, 12× for a round of six.)
+  bit, and 1.1–1.4× faster a solve at 60×60×30). (Measured and not taken, on the CPU at
+  60×60×30: the scan's ``unroll`` = 2, 4, 8 — the same values, 1.5–2.5× slower; ``unroll`` over
+  all planes — 2.5–5× slower and 50 s to compile; :func:`jax.lax.associative_scan` of the maps
+  ``x ↦ max(a, b + g·x)``, which compose, a pass in log depth — 2× slower than the scan for one
+  pass, 12× for a round of six.)
 - a **round** is the six passes (each axis forwards and backwards); rounds repeat in a
   :func:`jax.lax.while_loop` until no value changes by more than the tolerance, or the cap;
 - the start is a **lower bound** of the fixed point: per cell the best of bouncing forever
