@@ -101,6 +101,10 @@ def test_ctrl_c_in_the_first_compile_exits_130_and_resumes(tmp_path: Path) -> No
     map_file = grid("open", wall=False).save(tmp_path / "m.npz")
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
+    # An empty compilation cache of its own: the suite's shared one may already hold this
+    # training (test_nothing_lost trains the same tiny config), and a program loaded from the
+    # cache is not compiled, so the Ctrl-C would never be sent inside a compile.
+    env["JAX_COMPILATION_CACHE_DIR"] = str(tmp_path / "empty-jax-cache")
     args = tiny_train(map_file, out)
     cmd = [sys.executable, "-c", INTERRUPT_IN_FIRST_COMPILE, *args]
     done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
