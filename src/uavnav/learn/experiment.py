@@ -30,7 +30,7 @@ from uavnav.learn.state import TrainState, policy_params
 from uavnav.learn.trainer import Trainer
 from uavnav.maps.grid import GridMap
 from uavnav.records.eval_file import DeltaProbe, GreedyEval, LearningVsRule, ProbeRollout
-from uavnav.records.progress_file import write_progress
+from uavnav.records.progress_file import PROGRESS_FILE, write_progress
 from uavnav.run_folder import METRIC_COLUMNS
 
 ROLLING_WINDOW = 100
@@ -219,7 +219,7 @@ def run_chunks(
         finished = done >= config.episodes
         if ckpt is not None and (done >= checkpoint_at or finished or stopping):
             save_state(ckpt, state)
-            write_progress(ckpt.parent / "progress.json", done)
+            write_progress(ckpt.parent / PROGRESS_FILE.name, done)
             checkpoint_at = (done // config.checkpoint_every + 1) * config.checkpoint_every
         if on_chunk is not None:
             on_chunk(done)

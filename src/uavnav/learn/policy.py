@@ -31,7 +31,7 @@ from uavnav.learn.train import make_train
 from uavnav.maps.generate import generate
 from uavnav.maps.grid import GridMap
 from uavnav.mdp.observations import ObservationConfig
-from uavnav.records.progress_file import read_episodes_done
+from uavnav.records.progress_file import PROGRESS_FILE, read_episodes_done
 
 
 @dataclass(frozen=True)
@@ -112,7 +112,7 @@ def require_finished(run: str | Path, kind: str, episodes: int) -> None:
     if not (run / marker).is_file():
         raise _unfinished(run, kind, done, episodes, f"it has no {marker}")
     if done is not None and done < episodes:
-        raise _unfinished(run, kind, done, episodes, "checkpoints/progress.json")
+        raise _unfinished(run, kind, done, episodes, PROGRESS_FILE.as_posix())
 
 
 def read_manifest(run_dir: Path) -> dict[str, Any]:

@@ -203,6 +203,10 @@ def learned_claim(run: RunData, prop: LearnerSummary) -> Claim:
     return _claim(claim, "disagrees" if same == ok else "agrees", text)
 
 
+#: The planning check's claim, as summary.json and the report's claim list name it.
+PLANNING_CLAIM = (
+    "proposed-plus's learning does better than planning on the MDP's own rewards (uavnav check)"
+)
 #: The sentence a planning check ends with when the learner does no better than the reference.
 NOTHING_ADDED = "the learning added nothing on this map"
 
@@ -213,7 +217,7 @@ def planning_claims(run: RunData, learners: dict[str, LearnerSummary]) -> list[C
     Better: more of its seeds arrive than the reference does (1 or 0), or, both arriving, fewer
     steps (IQM over the seeds that arrive). Else the verdict says :data:`NOTHING_ADDED`."""
     name = "proposed-plus"
-    claim = f"{name}'s learning does better than planning on the MDP's own rewards (uavnav check)"
+    claim = PLANNING_CLAIM
     if name not in learners:
         if name in run.missing:
             return [_claim(claim, "inconclusive", f"{name} is missing ({run.missing[name]}).")]

@@ -20,7 +20,7 @@ from uavnav.report.figures import write_figures
 from uavnav.report.learner_estimates import DEFINITIONS
 from uavnav.report.load_run import RESUME_HINT, load_run
 from uavnav.report.markdown import to_html
-from uavnav.report.paper_claims import UNKNOWN_MAP_CLAIM
+from uavnav.report.paper_claims import PLANNING_CLAIM, UNKNOWN_MAP_CLAIM
 from uavnav.report.run_data import RunData
 from uavnav.report.stats import format_estimate
 from uavnav.report.summary import summarize_run
@@ -181,7 +181,7 @@ def learning_table(summary: Summary) -> list[str]:
 
 def planning_lines(summary: Summary) -> list[str]:
     """The verdict of the check against planning on the MDP's own rewards, under the table."""
-    checks = [c for c in summary.claims if "planning on the MDP's own rewards" in c.claim]
+    checks = [c for c in summary.claims if c.claim == PLANNING_CLAIM]
     if summary.references.mdp_planning is None:
         return ["", "This run did not record planning on the MDP's own rewards (older uavnav)."]
     return ["", *(f"**{c.text}**" for c in checks)] if checks else []
