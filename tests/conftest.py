@@ -9,8 +9,8 @@ under a key of its HLO, compiler options, XLA flags, devices and jax/jaxlib vers
 is the program that compiling would have given: results are unchanged, only the compile is
 skipped.
 
-The cache goes to ``$JAX_COMPILATION_CACHE_DIR`` when it is set (``.ci/run`` shares one between
-``make test-slow`` and ``make test``), else to a folder made for this session and removed at its
+The cache goes to ``$JAX_COMPILATION_CACHE_DIR`` when it is set (``.ci/run`` sets one for its
+one session of both suites), else to a folder made for this session and removed at its
 end. The environment variables are set here, before JAX is imported, so subprocesses (the CLI
 runs, ``--workers``, Ray's workers) inherit them; every program is cached however small or
 quick to compile.
