@@ -1,7 +1,8 @@
 """The converged planner's decision with two versions of the solver, interleaved in one process,
 against A* in the same process.
 
-One decision at 60×60×30 (convolution, :func:`uavnav.learn.fixed_point.solve`, Q at the start
+One decision at 60×60×30 (or, ``--warehouse``, on the 487×187×39 warehouse of
+``bench/learners_at_scale.py``; convolution, :func:`uavnav.learn.fixed_point.solve`, Q at the start
 cell; jit-compiled) with the ``solve`` of the checkout's ``uavnav.learn.fixed_point`` and with
 the ``solve`` of another copy of that file (``--old``, e.g. one taken with ``git show
 <commit>:src/uavnav/learn/fixed_point.py``), each patched into :mod:`uavnav.learn.planner`
@@ -9,7 +10,8 @@ before tracing; the two and A* are timed in turn ``--repeats`` times per map, so
 hit all three alike. Per map the best and the median of the calls, medians over the maps, and
 the ratios to A*. The two decisions must pick the same move.
 
-Run: ``cd bench && PYTHONPATH=../src ../.venv/bin/python solver_ab.py --old OLD.py``.
+Run: ``cd bench && PYTHONPATH=../src ../.venv/bin/python solver_ab.py --old OLD.py
+[--warehouse --repeats 3]``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import jax.numpy as jnp
 import uavnav.learn.fixed_point as fixed_point
 import uavnav.learn.planner as planner
 from fast_planner import TOLERANCE, learned_params
+from learners_at_scale import warehouse
 from uavnav.learn.planner import PlanSpec, mdp_params, q_map
 from uavnav.maps.generate import RandomMapConfig, generate
 from uavnav.mdp.core import MDPConfig
@@ -58,12 +61,18 @@ def main() -> None:
     parser.add_argument("--old", required=True, help="another fixed_point.py")
     parser.add_argument("--maps", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument(
+        "--warehouse", action="store_true", help="the 487×187×39 warehouse, not 60×60×30 maps"
+    )
     args = parser.parse_args()
     solvers = {"old": _module(args.old).solve, "new": fixed_point.solve}
     cfg = RandomMapConfig(
         shape=(60, 60, 30), density=0.05, structures=("cup", "lid", "gap1", "gap2")
     )
-    grids = [generate(cfg, 2_000_000 + seed) for seed in range(args.maps)]
+    if args.warehouse:
+        grids = [warehouse()]
+    else:
+        grids = [generate(cfg, 2_000_000 + seed) for seed in range(args.maps)]
     cases = [
         (
             g,

@@ -15,6 +15,8 @@ from uavnav.learn.fixed_point import (
     _off_grid,
     border_mask,
     lower_bound,
+    pass_order,
+    relayout,
     solve,
 )
 
@@ -83,3 +85,15 @@ def test_leading_axis_passes_equal_the_moved_axis_reference_bit_for_bit(seed, sh
     assert int(got.rounds) == int(want[1]) > 1
     assert bool(jnp.array_equal(got.value, want[0]))
     assert bool(jnp.array_equal(got.change, want[2]))
+
+
+def test_pass_order_puts_the_pass_axis_first_and_the_longest_other_axis_innermost() -> None:
+    assert pass_order(0, (487, 187, 39)) == (0, 2, 1)
+    assert pass_order(1, (487, 187, 39)) == (1, 2, 0)
+    assert pass_order(2, (487, 187, 39)) == (2, 1, 0)
+    assert pass_order(2, (60, 60, 30)) == (2, 0, 1)  # ties in grid order
+    for order in (pass_order(a, (5, 9, 7)) for a in range(3)):
+        for to in (pass_order(a, (5, 9, 7)) for a in range(3)):
+            x = jnp.transpose(jnp.zeros((5, 9, 7)), order)
+            want = tuple((5, 9, 7)[a] for a in to)
+            assert jnp.transpose(x, relayout(order, to)).shape == want

@@ -96,9 +96,20 @@ def _neighbour(x: jax.Array, axis: int, step: int, fill: float) -> jax.Array:
     return jax.lax.slice_in_dim(padded, start, start + n, axis=axis)
 
 
-def pass_order(axis: int, ndim: int) -> tuple[int, ...]:
-    """The axes of the layout a pass along ``axis`` runs in: ``axis`` first, the others in order."""
-    return (axis, *(a for a in range(ndim) if a != axis))
+def pass_order(axis: int, shape: tuple[int, ...]) -> tuple[int, ...]:
+    """The axes of the layout a pass along ``axis`` runs in: ``axis`` first, then the others
+    from the shortest to the longest (ties in grid order), so the longest is innermost. The
+    grid's last axis (altitude, often the shortest) innermost made a pass slower: at 487×187×39
+    11.9 ms with (487, 187, 39) against 11.2 ms with (487, 39, 187), at 60×60×30 0.42 ms with
+    (60, 60, 30) against 0.36 ms with (60, 30, 60) (best of 7, interleaved, load 4)."""
+    others = sorted((a for a in range(len(shape)) if a != axis), key=lambda a: (shape[a], a))
+    return (axis, *others)
+
+
+def relayout(order: tuple[int, ...], to: tuple[int, ...]) -> tuple[int, ...]:
+    """The permutation that takes an array laid out in ``order`` (its axis i is the grid's
+    axis ``order[i]``) to the layout ``to``."""
+    return tuple(order.index(a) for a in to)
 
 
 def _pass(
@@ -149,18 +160,21 @@ def solve(
     episode ends (``stay``)."""
     reward = reward.astype(jnp.float32)
     gain = (gamma * carry).astype(jnp.float32)
-    orders = [pass_order(axis, reward.ndim) for axis in range(reward.ndim)]
+    grid = tuple(range(reward.ndim))
+    orders = [pass_order(axis, reward.shape) for axis in grid]
     border = border_mask(reward.shape)
     laid = [tuple(jnp.transpose(x, order) for x in (reward, gain, border)) for order in orders]
 
     def one_round(value: jax.Array) -> jax.Array:
-        for order, (r, g, edge) in zip(orders, laid, strict=True):
-            value = jnp.transpose(value, order)  # the pass's axis leading
+        """A round on V laid out for the first axis's passes, from layout to layout: one
+        transpose per axis."""
+        for i, (order, (r, g, edge)) in enumerate(zip(orders, laid, strict=True)):
+            if i > 0:
+                value = jnp.transpose(value, relayout(orders[i - 1], order))
             for step in (1, -1):
                 off = jnp.where(edge, _off_grid(stay, gamma, stays, value), NO_MOVE)
                 value = _pass(value, r, g, off, step)
-            value = jnp.transpose(value, tuple(order.index(a) for a in range(value.ndim)))
-        return value
+        return jnp.transpose(value, relayout(orders[-1], orders[0]))
 
     def go_on(state: tuple[jax.Array, jax.Array, jax.Array]) -> jax.Array:
         _, rounds, change = state
@@ -171,8 +185,8 @@ def solve(
         new = one_round(value)
         return new, rounds + 1, jnp.max(jnp.abs(new - value))
 
-    start = lower_bound(reward, gain, stay, gamma, stays)
+    start = jnp.transpose(lower_bound(reward, gain, stay, gamma, stays), orders[0])
     value, rounds, change = jax.lax.while_loop(
         go_on, body, (start, jnp.int32(0), jnp.float32(jnp.inf))
     )
-    return FixedPoint(value, rounds, change)
+    return FixedPoint(jnp.transpose(value, relayout(orders[0], grid)), rounds, change)
