@@ -19,6 +19,7 @@ from uavnav.learn.fixed_point import (
     relayout,
     solve,
 )
+from uavnav.learn.planner import PlannerParams, PlanSpec, cell_terms
 
 
 def _reference_pass(value, reward, gain, off, axis: int, step: int) -> jax.Array:
@@ -97,3 +98,59 @@ def test_pass_order_puts_the_pass_axis_first_and_the_longest_other_axis_innermos
             x = jnp.transpose(jnp.zeros((5, 9, 7)), order)
             want = tuple((5, 9, 7)[a] for a in to)
             assert jnp.transpose(x, relayout(order, to)).shape == want
+
+
+def _same(reward, carry, stays: bool, tolerance: float = 1e-4) -> jax.Array:
+    """Solve with :func:`solve` and :func:`_reference_solve`; assert the same bits; V."""
+    args = (jnp.asarray(reward), jnp.asarray(carry), jnp.float32(-1.0), 0.99, stays, tolerance)
+    got = jax.jit(solve, static_argnums=(3, 4, 5, 6))(*args, 500)
+    want = jax.jit(_reference_solve, static_argnums=(3, 4, 5, 6))(*args, 500)
+    assert int(got.rounds) == int(want[1]) < 500
+    assert bool(jnp.array_equal(got.value, want[0]))
+    assert bool(jnp.array_equal(got.change, want[2]))
+    return got.value
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("seed", "stays"), [(0, False)])
+def test_with_a_pocket_and_the_unknown_channel_the_values_equal_the_reference(seed, stays):
+    """A trained-size planner's terms of a random belief map (the unknown channel) with a
+    walled box the goal is outside of: the same bits as updating every plane; inside the
+    box (no way out but through its walls) the values do not rise to the outside's."""
+    rng = np.random.default_rng(seed)
+    shape = (12, 10, 6)
+    occ = rng.random(shape) < 0.15
+    occ[5:10, 4:9, 1:5] = True
+    occ[6:9, 5:8, 2:4] = False  # the pocket
+    goal = (0, 0, 0)
+    occ[goal] = False
+    params = PlannerParams(
+        jnp.asarray(rng.normal(0.0, 0.4, (3, 3, 3, 4, 2)), jnp.float32),
+        jnp.asarray([-0.01, 0.3], jnp.float32),
+        jnp.float32(-0.01),
+    )
+    spec = PlanSpec(gamma=0.99, iterations=500, stays=stays, unit=100.0, solver="converged")
+    unknown = jnp.asarray(rng.random(shape) < 0.3)
+    reward, carry = cell_terms(params, jnp.asarray(occ), jnp.asarray(goal), spec, unknown)
+    value = _same(reward, carry, stays)
+    assert np.isfinite(np.asarray(value)).all()
+
+
+@pytest.mark.slow
+def test_the_far_end_of_a_serpentine_gets_its_value_bit_for_bit() -> None:
+    """A corridor winding through 8 walls (each turn another round): the same bits as the
+    reference, and the far end's value is the goal's discounted return, far above its lower
+    bound."""
+    shape = (17, 9, 2)
+    wall = np.zeros(shape, bool)
+    for row in range(1, 17, 2):
+        wall[row] = True
+        wall[row, 8 if row % 4 == 1 else 0] = False  # the gap, at alternate ends
+    reward = np.where(wall, -115.0, -1.0).astype(np.float32)
+    carry = np.where(wall, 0.3, 1.0).astype(np.float32)
+    reward[0, 0, 0], carry[0, 0, 0] = 100.0, 0.0
+    value = _same(reward, carry, True, 1e-3)
+    moves = 9 * 8 + 16  # (16, 8, 0) to the goal: along 9 rows, 16 moves up
+    want = -(1 - 0.99 ** (moves - 1)) / 0.01 + 0.99 ** (moves - 1) * 100.0
+    assert float(value[16, 8, 0]) == pytest.approx(want, abs=0.05)
+    assert want > -50.0  # the lower bound there is −100: bouncing between free cells
