@@ -15,14 +15,20 @@ not their length ("fast sweeping", Zhao 2005):
   of the pass (Jacobi). Along the pass a value then crosses the whole grid at once. The update
   of a plane is ``W_i = max(a_i, r_i + g_i·W_{i−1})`` (``a_i`` the best of the other moves,
   entered), one :func:`jax.lax.scan` over the planes. A pass runs on V laid out with its axis
-  leading (the scan's own axis): V is transposed once per axis, both passes along it work in
-  that layout, and r, g and the border mask are laid out once per solve, not moved per pass
-  (the same arithmetic per cell as moving every array per pass, so the same values bit for
-  bit, and 1.1–1.4× faster a solve at 60×60×30). (Measured and not taken, on the CPU at
+  leading (the scan's own axis) and the longest other axis innermost (:func:`pass_order`): V
+  goes from one axis's layout to the next's, one transpose per axis, both passes along it
+  work in that layout, and r, g and the border mask are laid out once per solve, not moved per
+  pass (the same arithmetic per cell as moving every array per pass, so the same values bit
+  for bit, and 1.1–1.4× faster a solve at 60×60×30; the innermost axis another 1.15–1.2× a
+  decision there). (Measured and not taken, on the CPU at
   60×60×30: the scan's ``unroll`` = 2, 4, 8 — the same values, 1.5–2.5× slower; ``unroll`` over
   all planes — 2.5–5× slower and 50 s to compile; :func:`jax.lax.associative_scan` of the maps
   ``x ↦ max(a, b + g·x)``, which compose, a pass in log depth — 2× slower than the scan for one
-  pass, 12× for a round of six.)
+  pass, 12× for a round of six; at 487×187×39, skipping the planes with no changed value in
+  or next to them since the last pass — the same bits, 0.86–0.91× the decision time, but
+  its scan step, reading its own planes, compiles 1.5–2.3× slower (1.6–1.7× without the
+  skip); that skip in place in a ``fori_loop`` — XLA copies V per plane, 13–15× slower; other
+  orders of the six passes — as many passes or more; docs/generalist.md.)
 - a **round** is the six passes (each axis forwards and backwards); rounds repeat in a
   :func:`jax.lax.while_loop` until no value changes by more than the tolerance, or the cap;
 - the start is a **lower bound** of the fixed point: per cell the best of bouncing forever
