@@ -33,55 +33,39 @@ import time
 from collections import Counter
 from typing import Any
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from uavnav.config import load_config
 from uavnav.config.convert import to_dict
 from uavnav.jobs.navigate import NavigateConfig, World
-from uavnav.learn.belief_planner import belief_q
-from uavnav.learn.config import LearnerConfig
 from uavnav.learn.generalist import generalist_config
 from uavnav.learn.planner import (
     BELIEF_CHANNELS,
     PlannerParams,
-    PlanSpec,
     mdp_params,
-    reward_unit,
 )
 from uavnav.maps.held_out import HELD_OUT_SEED_BASE, held_out_maps
 from uavnav.mdp.core import MDPConfig
 from uavnav.plan.astar import astar
-from uavnav.plan.navigators import Decision, Navigator, View, reference_navigator
+from uavnav.plan.navigators import (
+    Decision,
+    MDPPlanningNavigator,
+    Navigator,
+    View,
+    reference_navigator,
+)
 
 UNKNOWN = 3  # the belief planner's unknown channel
 
 
-class HandSetPlanner:
-    """The belief planner with the MDP's rewards and hand-set terms for an unknown cell."""
-
-    def __init__(self, reward: float, logit: float, everywhere: bool) -> None:
-        mdp = MDPConfig()
-        base = mdp_params(mdp, channels=BELIEF_CHANNELS)
-        kernel = base.kernel.at[0, 0, 0, UNKNOWN].set(jnp.asarray([reward, logit]))
-        params = PlannerParams(kernel, base.bias, base.stay)
-        gamma, stays, unit = LearnerConfig().gamma, mdp.out_of_grid == "stay", reward_unit(mdp)
-        self.name = f"{'everywhere' if everywhere else 'next'}:{reward:g},{logit:g}"
-
-        def act(blocked: Any, known: Any, cell: Any, goal: Any, sweeps: int) -> Any:
-            spec = PlanSpec(gamma, sweeps, stays, unit)
-            return jnp.argmax(belief_q(params, blocked, known, goal, cell, spec, everywhere))
-
-        self._act = jax.jit(act, static_argnums=4)
-
-    def reset(self, shape: tuple[int, int, int], goal: tuple[int, int, int]) -> None:
-        self._goal, self._sweeps = jnp.asarray(goal, jnp.int32), 2 * sum(shape)
-
-    def decide(self, view: View) -> Decision:
-        cell = jnp.asarray(view.cell, jnp.int32)
-        action = self._act(view.blocked, view.known, cell, self._goal, self._sweeps)
-        return Decision(int(action), False, 0)
+def hand_set_planner(row: str, reward: float, logit: float, everywhere: bool) -> Navigator:
+    """The mdp-planning reference with hand-set terms for an unknown cell."""
+    base = mdp_params(MDPConfig(), channels=BELIEF_CHANNELS)
+    kernel = base.kernel.at[0, 0, 0, UNKNOWN].set(jnp.asarray([reward, logit]))
+    planner = MDPPlanningNavigator(PlannerParams(kernel, base.bias, base.stay), everywhere)
+    planner.name = row
+    return planner
 
 
 class VisitedAreFree:
@@ -99,7 +83,7 @@ class VisitedAreFree:
         return self.inner.decide(view._replace(blocked=view.blocked & ~self._stood))
 
 
-_PLANNERS: dict[str, HandSetPlanner] = {}
+_PLANNERS: dict[str, Navigator] = {}
 
 
 def navigator(row: str, grid: Any) -> Navigator:
@@ -110,7 +94,7 @@ def navigator(row: str, grid: Any) -> Navigator:
     if where in ("everywhere", "next"):
         if row not in _PLANNERS:
             reward, logit = (float(x) for x in numbers.split(","))
-            _PLANNERS[row] = HandSetPlanner(reward, logit, where == "everywhere")
+            _PLANNERS[row] = hand_set_planner(row, reward, logit, where == "everywhere")
         return _PLANNERS[row]
     return reference_navigator(row, grid)
 

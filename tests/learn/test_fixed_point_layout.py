@@ -112,12 +112,13 @@ def _same(reward, carry, stays: bool, tolerance: float = 1e-4) -> jax.Array:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("seed", "stays"), [(0, False)])
-def test_with_a_pocket_and_the_unknown_channel_the_values_equal_the_reference(seed, stays):
-    """A trained-size planner's terms of a random belief map (the unknown channel) with a
-    walled box the goal is outside of: the same bits as updating every plane; inside the
-    box (no way out but through its walls) the values do not rise to the outside's."""
-    rng = np.random.default_rng(seed)
+def test_with_a_pocket_and_the_unknown_channel_the_values_equal_the_reference() -> None:
+    """A 3³-kernel planner's terms (random weights) of a random belief map (the unknown
+    channel) with a walled pocket the goal is outside of, moves off the grid ending the
+    episode: the same values, rounds and last change, bit for bit, as the reference solve, and
+    every value finite."""
+    stays = False
+    rng = np.random.default_rng(0)
     shape = (12, 10, 6)
     occ = rng.random(shape) < 0.15
     occ[5:10, 4:9, 1:5] = True

@@ -202,7 +202,10 @@ class MDPPlanningNavigator:
 
     name = "mdp-planning"
 
-    def __init__(self) -> None:
+    def __init__(self, params: Any = None, unknown_beyond: bool = True) -> None:
+        """``params`` (PlannerParams of the belief's four channels) replaces the MDP's own, and
+        ``unknown_beyond`` is :func:`~uavnav.learn.belief_planner.belief_q`'s: for probes of
+        hand-set terms (``bench/unknown_cell_rules.py``); the reference takes neither."""
         import jax
         import jax.numpy as jnp
 
@@ -212,12 +215,14 @@ class MDPPlanningNavigator:
         from uavnav.mdp.core import MDPConfig
 
         mdp = MDPConfig()
-        params = mdp_params(mdp, channels=BELIEF_CHANNELS)  # an unknown cell as a free one
+        if params is None:
+            params = mdp_params(mdp, channels=BELIEF_CHANNELS)  # an unknown cell as a free one
         gamma, stays, unit = LearnerConfig().gamma, mdp.out_of_grid == "stay", reward_unit(mdp)
 
         def act(blocked: Any, known: Any, cell: Any, goal: Any, sweeps: int) -> Any:
             spec = PlanSpec(gamma, sweeps, stays, unit)
-            return jnp.argmax(belief_q(params, blocked, known, goal, cell, spec))
+            q = belief_q(params, blocked, known, goal, cell, spec, unknown_beyond)
+            return jnp.argmax(q)
 
         self._act = jax.jit(act, static_argnums=4)
 
